@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# uni_nav setup: installs every Debian 12 package the project needs (idempotent) and builds the package.
+# Usage: scripts/setup.sh [--no-build] [--tests]   (run as root on Debian 12; see README.md)
+set -eo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build_tests=0; do_build=1
+for a in "$@"; do
+  case "$a" in
+    --tests) build_tests=1 ;;
+    --no-build) do_build=0 ;;
+    -h|--help) sed -n '2,3p' "$0"; exit 0 ;;
+    *) echo "setup.sh: unknown option '$a'" >&2; exit 2 ;;
+  esac
+done
+
+PACKAGES=(
+  build-essential cmake pkg-config catkin
+  libroscpp-dev ros-message-generation ros-message-runtime rosbash
+  python3-rospy python3-roslaunch python3-rostopic python3-rosnode python3-rosservice python3-rosmsg
+  ros-std-msgs libstd-msgs-dev python3-std-msgs
+  ros-geometry-msgs libgeometry-msgs-dev python3-geometry-msgs
+  ros-sensor-msgs libsensor-msgs-dev python3-sensor-msgs
+  ros-diagnostic-msgs libdiagnostic-msgs-dev python3-diagnostic-msgs libdiagnostic-updater-dev
+  libtf2-ros-dev libtf2-geometry-msgs-dev python3-tf2-msgs python3-tf2-ros
+  librosbag-dev python3-rosbag
+  librostest-dev python3-rostest
+  libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
+  procps
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+  echo "[setup] installing ${#missing[@]} Debian packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update
+  apt-get install -y --no-install-recommends "${missing[@]}"
+else
+  echo "[setup] all ${#PACKAGES[@]} Debian packages present"
+fi
+
+[ "$do_build" = 1 ] || exit 0
+# shellcheck source=scripts/env.sh
+source "$here/scripts/env.sh"
+cmake -S "$here" -B "$UNI_NAV_BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON >/dev/null
+cmake --build "$UNI_NAV_BUILD" -j2
+if [ "$build_tests" = 1 ]; then
+  cmake --build "$UNI_NAV_BUILD" -j2 --target tests
+fi
+echo "[setup] built in $UNI_NAV_BUILD"
