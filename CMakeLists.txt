@@ -65,6 +65,10 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(${t}_test uni_nav_core gtest_main)
   endforeach()
 
+  # The committed scenario bags are what scripts/make_scenario_bags.py writes.
+  add_test(NAME scenario_bags_reproducible
+    COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_bags_reproducible.py)
+
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
   foreach(t ${UNI_NAV_ROSTESTS})
     add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node)

@@ -3,7 +3,8 @@
 # - ROS_HOME must be writable (logs, rospack cache, cwd of launched nodes).
 UNI_NAV_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export UNI_NAV_ROOT
-export UNI_NAV_BUILD="${UNI_NAV_BUILD:-$UNI_NAV_ROOT/build}"
+# Not "build/": rosrun ignores executables below <package>/build/.
+export UNI_NAV_BUILD="${UNI_NAV_BUILD:-$UNI_NAV_ROOT/catkin_build}"
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
 export ROS_HOME="${ROS_HOME:-$UNI_NAV_BUILD/ros_home}"
 mkdir -p "$ROS_HOME"

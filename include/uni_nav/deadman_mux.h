@@ -36,6 +36,9 @@ struct DeadmanMuxOptions {
   double max_linear_decel = 1.0;    ///< m/s^2, > 0 (while armed; a disarm is an immediate zero)
   double max_angular_accel = 2.0;   ///< rad/s^2, > 0
   double max_angular_decel = 3.0;   ///< rad/s^2, > 0
+  /// m/s, >= 0: a linear command below it does not move the platform, so it is sent as an explicit zero (an
+  /// acceleration ramp from rest starts at it); 0 disables.
+  double actuation_threshold = 0.05;
 
   /// Every problem, each naming the parameter; empty when valid.
   std::vector<std::string> validate() const;

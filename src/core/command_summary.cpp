@@ -8,7 +8,7 @@ namespace uni_nav {
 std::string reasonKey(const std::string& reason) {
   std::string key = reason.substr(0, reason.find('('));
   while (!key.empty() && (key.back() == ' ' || key.back() == ':')) key.pop_back();
-  return key;
+  return key.empty() ? reason : key;
 }
 
 std::optional<IntervalRow> CommandSummary::add(const CommandSample& s) {

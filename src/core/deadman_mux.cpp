@@ -42,6 +42,7 @@ std::vector<std::string> DeadmanMuxOptions::validate() const {
   positive("max_linear_decel", max_linear_decel);
   positive("max_angular_accel", max_angular_accel);
   positive("max_angular_decel", max_angular_decel);
+  non_negative("actuation_threshold", actuation_threshold);
   if (rate > 0.0 && joy_timeout > 0.0 && joy_timeout < 1.0 / rate)
     problems.push_back(format("~joy_timeout (%g s) is shorter than one output cycle (1/~rate = %g s)", joy_timeout,
                               1.0 / rate));
@@ -246,7 +247,9 @@ MuxOutput DeadmanMux::update(double t) {
   } else {
     const double nominal = 1.0 / options_.rate;
     const double dt = have_output_ ? std::clamp(t - last_output_t_, 0.0, 2.0 * nominal) : nominal;
-    last_output_.linear = rateLimitAxis(target.linear, last_output_.linear, dt, linear_limits_);
+    const double linear = rateLimitAxis(target.linear, last_output_.linear, dt, linear_limits_);
+    last_output_.linear =
+        applyActuationThreshold(linear, clampAxis(target.linear, linear_limits_), options_.actuation_threshold);
     last_output_.angular = rateLimitAxis(target.angular, last_output_.angular, dt, angular_limits_);
   }
   have_output_ = true;

@@ -1,10 +1,12 @@
 // chair_monitor_node: prints what the chair receives on cmd_vel, once per interval, and a summary at the end.
-// Source and reason come from the deadman mux's state topic. See README.md, "ROS API".
+// Source and reason come from the deadman mux's state topic; while the mux forwards a zero policy command, the
+// reason is the waypoint controller's (stand-still prediction, stale waypoints...). See README.md, "ROS API".
 #include <geometry_msgs/Twist.h>
 #include <ros/ros.h>
 
 #include <cstdio>
 
+#include "uni_nav/ControllerState.h"
 #include "uni_nav/MuxState.h"
 #include "uni_nav/command_summary.h"
 #include "uni_nav/ros/params.h"
@@ -17,6 +19,7 @@ class ChairMonitorNode {
       : summary_(interval), duration_(duration) {
     cmd_sub_ = nh.subscribe("cmd_vel", 100, &ChairMonitorNode::onCmd, this);
     state_sub_ = nh.subscribe("mux_state", 100, &ChairMonitorNode::onState, this);
+    controller_sub_ = nh.subscribe("controller_state", 100, &ChairMonitorNode::onControllerState, this);
     std::printf("%8s  %-7s %7s %7s %7s %6s  %s\n", "t [s]", "source", "v mean", "v max", "|w|max", "zeros",
                 "reason (end of interval)");
     std::fflush(stdout);
@@ -41,6 +44,8 @@ class ChairMonitorNode {
     reason_ = msg->reason;
   }
 
+  void onControllerState(const ControllerState::ConstPtr& msg) { controller_reason_ = msg->reason; }
+
   void onCmd(const geometry_msgs::Twist::ConstPtr& msg) {
     const ros::Time now = ros::Time::now();
     if (!have_start_) {
@@ -52,6 +57,7 @@ class ChairMonitorNode {
     s.cmd = Twist2D{msg->linear.x, msg->angular.z};
     s.source = source_;
     s.reason = reason_;
+    if (source_ == "policy" && s.cmd.isZero() && !controller_reason_.empty()) s.reason = "policy: " + controller_reason_;
     if (auto row = summary_.add(s)) print(*row);
   }
 
@@ -63,8 +69,8 @@ class ChairMonitorNode {
 
   CommandSummary summary_;
   double duration_;
-  ros::Subscriber cmd_sub_, state_sub_;
-  std::string source_ = "?", reason_ = "(no mux state yet)";
+  ros::Subscriber cmd_sub_, state_sub_, controller_sub_;
+  std::string source_ = "?", reason_ = "no mux state yet", controller_reason_;
   bool have_start_ = false;
   ros::Time start_;
 };

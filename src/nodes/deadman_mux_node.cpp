@@ -165,6 +165,7 @@ int main(int argc, char** argv) {
   params.get("max_linear_decel", o.max_linear_decel);
   params.get("max_angular_accel", o.max_angular_accel);
   params.get("max_angular_decel", o.max_angular_decel);
+  params.get("actuation_threshold", o.actuation_threshold);
   params.get("policy_stamped", policy_stamped);
   params.allow("diagnostic_period");
   auto problems = params.problems();

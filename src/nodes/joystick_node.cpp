@@ -89,6 +89,7 @@ class JoystickNode {
       ++losses_;
     }
     connected_ = false;
+    lost_ = true;
     last_error_ = why;
   }
 
@@ -160,7 +161,11 @@ class JoystickNode {
             ++events_;
             last_event_ = ros::WallTime::now();
           }
-          if (!events.empty()) publishLocked();
+          if (!events.empty()) {
+            if (lost_) ROS_INFO("joystick_node: %s is back", options_.device.c_str());
+            lost_ = false;
+            publishLocked();
+          }
           any = any || !events.empty();
           continue;
         }
@@ -186,12 +191,18 @@ class JoystickNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
     using diagnostic_msgs::DiagnosticStatus;
     std::lock_guard<std::mutex> lock(mutex_);
-    if (connected_)
-      stat.summary(DiagnosticStatus::OK, "open: " + options_.device);
+    // Lost stays an error until events flow again: a reopened FIFO or device that sends nothing is not a joystick.
+    if (lost_)
+      stat.summary(DiagnosticStatus::ERROR, "joystick lost (" + last_error_ + "); Joy not published");
+    else if (!connected_)
+      stat.summary(DiagnosticStatus::ERROR, "joystick absent (" + last_error_ + "); Joy not published");
+    else if (!state_.hasState())
+      stat.summary(DiagnosticStatus::WARN, "open, no events yet: " + options_.device);
     else
-      stat.summary(DiagnosticStatus::ERROR, "joystick lost or absent: " + last_error_);
+      stat.summary(DiagnosticStatus::OK, "open: " + options_.device);
     stat.add("device", options_.device);
     stat.add("connected", connected_);
+    stat.add("lost", lost_);
     stat.add("last error", last_error_);
     stat.add("axes", state_.axes().size());
     stat.add("buttons", state_.buttons().size());
@@ -211,6 +222,7 @@ class JoystickNode {
   std::mutex mutex_;
   JoystickState state_;
   bool connected_ = false;
+  bool lost_ = false;  ///< lost since the last event
   std::string last_error_ = "not opened yet";
   uint64_t events_ = 0, unknown_events_ = 0, published_ = 0, opens_ = 0, losses_ = 0, open_failures_ = 0;
   ros::WallTime last_event_;

@@ -73,6 +73,7 @@ DeadmanMuxOptions randomOptions(Rng& r) {
   o.max_linear_decel = r.uniform(0.05, 5.0);
   o.max_angular_accel = r.uniform(0.05, 5.0);
   o.max_angular_decel = r.uniform(0.05, 8.0);
+  o.actuation_threshold = r.chance(0.3) ? 0.0 : r.uniform(0.0, 0.1);
   return o;
 }
 
@@ -253,9 +254,12 @@ bool runSequence(uint64_t seed, Stats& stats) {
       if (out.source != MuxSource::kNone) {
         const Twist2D from = (have_prev && prev_active) ? prev : Twist2D{};
         const double dt = have_prev ? std::clamp(t - prev_t, 0.0, 2.0 / o.rate) : 1.0 / o.rate;
+        // The ramp may jump across the actuation dead band (the platform does not move inside it).
         if (std::abs(out.cmd.linear - from.linear) >
-            std::max(o.max_linear_accel, o.max_linear_decel) * dt + 1e-9)
+            std::max(o.max_linear_accel, o.max_linear_decel) * dt + o.actuation_threshold + 1e-9)
           return fail("linear acceleration limit exceeded");
+        if (out.cmd.linear != 0.0 && std::abs(out.cmd.linear) < o.actuation_threshold - 1e-12)
+          return fail("linear command inside the actuation dead band");
         if (std::abs(out.cmd.angular - from.angular) >
             std::max(o.max_angular_accel, o.max_angular_decel) * dt + 1e-9)
           return fail("angular acceleration limit exceeded");

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -250,7 +251,8 @@ TEST(DeadmanMux, CapsAndAccelerationLimitsApplyToThePolicy) {
   MuxOutput out;
   for (int i = 0; i < 60; ++i) {
     out = sim.step(true, true, true, {5.0, -9.0});
-    EXPECT_LE(out.cmd.linear - prev, o.max_linear_accel * kDt + 1e-12);
+    EXPECT_LE(out.cmd.linear - prev, std::max(o.max_linear_accel * kDt, o.actuation_threshold) + 1e-12);
+    EXPECT_TRUE(out.cmd.linear == 0.0 || out.cmd.linear >= o.actuation_threshold);
     EXPECT_LE(out.cmd.linear, o.max_linear);
     EXPECT_GE(out.cmd.angular, -o.max_angular);
     prev = out.cmd.linear;

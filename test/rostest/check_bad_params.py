@@ -1,0 +1,45 @@
+#!/usr/bin/env python3
+"""rostest: every node that can move the chair refuses to start on an invalid, mistyped or unknown parameter, with
+exit status 1 and a message naming the parameter."""
+import subprocess
+import sys
+import unittest
+
+import rospy
+import rostest
+
+CASES = [
+    # (node, parameter arguments, text the error must contain)
+    ("deadman_mux_node", ["_joy_timeout:=0.0"], "~joy_timeout"),
+    ("deadman_mux_node", ["_policy_timeout:=-0.5"], "~policy_timeout"),
+    ("deadman_mux_node", ["_max_linear:=-0.1"], "~max_linear"),
+    ("deadman_mux_node", ["_max_reverse:=-1.0"], "~max_reverse"),
+    ("deadman_mux_node", ["_enable_button:=-2"], "~enable_button"),
+    ("deadman_mux_node", ["_rate:=fast"], "~rate must be a number"),
+    ("deadman_mux_node", ["_enable_buton:=3"], "unknown parameter ~enable_buton"),
+    ("waypoint_controller_node", ["_mode:=pd"], "~mode"),
+    ("waypoint_controller_node", ["_waypoint_timeout:=0"], "~waypoint_timeout"),
+    ("waypoint_controller_node", ["_max_linear_speed:=-0.3"], "~max_linear_speed"),
+    ("waypoint_controller_node", ["_actuation_threshold:=0.5"], "~actuation_threshold"),
+    ("joystick_node", ["_autorepeat_rate:=0"], "~autorepeat_rate"),
+]
+
+
+class BadParamsTest(unittest.TestCase):
+    def test_refuse_to_start(self):
+        for i, (node, args, text) in enumerate(CASES):
+            name = "bad_params_case_%d" % i
+            try:
+                p = subprocess.run(["rosrun", "uni_nav", node, "__name:=" + name] + args, capture_output=True,
+                                   text=True, timeout=20)
+            except subprocess.TimeoutExpired:
+                self.fail("%s %s did not exit: it started despite the invalid parameter" % (node, args))
+            out = p.stdout + p.stderr
+            self.assertEqual(p.returncode, 1, "%s %s: exit %d\n%s" % (node, args, p.returncode, out))
+            self.assertIn(text, out, "%s %s: message does not name the parameter\n%s" % (node, args, out))
+            self.assertIn("refusing to start", out)
+
+
+if __name__ == "__main__":
+    rospy.init_node("check_bad_params")
+    rostest.rosrun("uni_nav", "check_bad_params", BadParamsTest, sys.argv)
