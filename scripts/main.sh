@@ -12,4 +12,8 @@ source "$here/scripts/env.sh"
 port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 export ROS_MASTER_URI="http://localhost:$port"
 echo "[main] replaying the recorded scenario through waypoint_controller_node and deadman_mux_node (master :$port)"
-exec roslaunch -p "$port" --screen uni_nav replay_scenario.launch "$@" 2>&1 | grep -v -E '^\s*$|^\.\.\. |process has finished cleanly|log file:|killing on exit|shutting down processing monitor'
+echo "[main] node logs: $ROS_HOME/log/latest/"
+# Show the monitor's table and summary (and any error), not roslaunch's own start-up chatter.
+roslaunch -p "$port" uni_nav replay_scenario.launch "$@" 2>&1 |
+  awk '/t \[s\]/ { on = 1 } /ERROR|FATAL|died/ && !/REQUIRED process \[player/ { print; next }
+       on && !/^\s*$|^\.\.\. |process has finished cleanly|log file:|killing on exit|shutting down processing|Initiating shutdown|^=+|\[player-[0-9]+\]|^done$|\x1b\[1mdone/ { print }'
