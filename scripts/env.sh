@@ -9,6 +9,9 @@ export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
 export ROS_HOME="${ROS_HOME:-$UNI_NAV_BUILD/ros_home}"
 mkdir -p "$ROS_HOME"
 export ROS_PYTHON_VERSION=3
+# Nodes advertise this name to each other; the machine's hostname need not resolve (fresh machines, containers).
+# On a multi-machine setup (laptop + the chair's computer) set ROS_HOSTNAME or ROS_IP before sourcing.
+if [ -z "${ROS_HOSTNAME:-}" ] && [ -z "${ROS_IP:-}" ]; then export ROS_HOSTNAME=localhost; fi
 if [ -f "$UNI_NAV_BUILD/devel/setup.bash" ]; then
   # devel/setup.bash is not `set -u` safe.
   _uni_nav_u=$(set +o | grep nounset); set +u
