@@ -35,8 +35,13 @@ done
 if [ "${#missing[@]}" -gt 0 ]; then
   echo "[setup] installing ${#missing[@]} Debian packages: ${missing[*]}"
   export DEBIAN_FRONTEND=noninteractive
-  apt-get update
-  apt-get install -y --no-install-recommends "${missing[@]}"
+  log=/tmp/uni_nav_apt.log
+  if ! { apt-get update && apt-get install -y --no-install-recommends "${missing[@]}"; } >"$log" 2>&1; then
+    tail -40 "$log" >&2
+    echo "[setup] apt-get failed; full log: $log" >&2
+    exit 1
+  fi
+  echo "[setup] installed (log: $log)"
 else
   echo "[setup] all ${#PACKAGES[@]} Debian packages present"
 fi
@@ -44,10 +49,19 @@ fi
 [ "$do_build" = 1 ] || exit 0
 # shellcheck source=scripts/env.sh
 source "$here/scripts/env.sh"
-cmake -S "$here" -B "$UNI_NAV_BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON >/dev/null
-cmake --build "$UNI_NAV_BUILD" -j2
-if [ "$build_tests" = 1 ]; then
-  cmake --build "$UNI_NAV_BUILD" -j2 --target tests
+mkdir -p "$UNI_NAV_BUILD"
+log="$UNI_NAV_BUILD/build.log"
+build() {
+  cmake -S "$here" -B "$UNI_NAV_BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON &&
+  cmake --build "$UNI_NAV_BUILD" -j2 &&
+  if [ "$build_tests" = 1 ]; then cmake --build "$UNI_NAV_BUILD" -j2 --target tests; fi
+}
+echo "[setup] building in $UNI_NAV_BUILD (-j2; log: $log)"
+if ! build >"$log" 2>&1; then
+  grep -E "error|Error" -A3 "$log" | head -60 >&2
+  echo "[setup] build failed; full log: $log" >&2
+  exit 1
 fi
-echo "[setup] built in $UNI_NAV_BUILD"
+grep -E "warning:" "$log" | sort -u | head -20 >&2 || true
+echo "[setup] built"
