@@ -8,6 +8,7 @@ CPU time (utime + stime from /proc/<pid>/stat) over the run. Reports CPU in % of
 Usage: bench_safety_chain.py [--seconds N] [--repeat K]   (source scripts/env.sh first)
 """
 import argparse
+import json
 import os
 import signal
 import socket
@@ -129,10 +130,16 @@ def main():
                                              "waypoint_controller_node at 20 Hz")
     ap.add_argument("--seconds", type=float, default=30.0, help="measurement window per run (default 30)")
     ap.add_argument("--repeat", type=int, default=3, help="runs (default 3); the median is reported")
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)  # one run, JSON out (rospy inits once)
     args = ap.parse_args()
+    if args.one:
+        print(json.dumps(run_once(args.seconds)))
+        return 0
     runs = []
     for i in range(args.repeat):
-        usage, rate, moving = run_once(args.seconds)
+        out = subprocess.run([sys.executable, os.path.abspath(__file__), "--one", "--seconds", str(args.seconds)],
+                             check=True, capture_output=True, text=True).stdout
+        usage, rate, moving = json.loads(out.strip().splitlines()[-1])
         runs.append(usage)
         print("run %d: %s  cmd_vel %.1f Hz, %.0f%% moving" % (
             i + 1, "  ".join("%s %.2f%%" % (n, u) for n, u in sorted(usage.items())), rate, 100 * moving))
