@@ -14,13 +14,17 @@ find_package(catkin REQUIRED COMPONENTS
   message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+find_package(ZLIB REQUIRED)
 
 add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES uni_nav_core
+  LIBRARIES uni_nav_core uni_nav_mcap
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs diagnostic_msgs message_runtime
   DEPENDS EIGEN3)
 
@@ -32,6 +36,18 @@ add_library(uni_nav_core
   src/core/joystick.cpp
   src/core/command_summary.cpp)
 target_include_directories(uni_nav_core PUBLIC include ${EIGEN3_INCLUDE_DIRS})
+
+# --- MCAP library (ROS-free): reader, writer, recovery, message decoding. -----------------------------------------
+add_library(uni_nav_mcap
+  src/mcap/status.cpp
+  src/mcap/io.cpp
+  src/mcap/compression.cpp
+  src/mcap/wire.cpp
+  src/mcap/reader.cpp
+  src/mcap/writer.cpp)
+target_include_directories(uni_nav_mcap PUBLIC include)
+target_link_libraries(uni_nav_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB)
+set_target_properties(uni_nav_mcap PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # --- Thin ROS adapters. ----------------------------------------------------------------------------------------------
 add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp)
@@ -50,7 +66,7 @@ uni_nav_node(deadman_mux_node)
 uni_nav_node(waypoint_controller_node)
 uni_nav_node(chair_monitor_node)
 
-install(TARGETS uni_nav_core uni_nav_ros
+install(TARGETS uni_nav_core uni_nav_mcap uni_nav_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/uni_nav/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
@@ -63,6 +79,10 @@ if(CATKIN_ENABLE_TESTING)
   foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary)
     catkin_add_gtest(${t}_test test/unit/${t}_test.cpp)
     target_link_libraries(${t}_test uni_nav_core gtest_main)
+  endforeach()
+  foreach(t mcap_io)
+    catkin_add_gtest(${t}_test test/unit/${t}_test.cpp)
+    target_link_libraries(${t}_test uni_nav_mcap gtest_main)
   endforeach()
 
   # The committed scenario bags are what scripts/make_scenario_bags.py writes.

@@ -1,0 +1,854 @@
+#include "uni_nav/mcap/reader.h"
+
+#include <lz4frame.h>
+#include <zstd.h>
+
+#include <algorithm>
+#include <cstring>
+#include <queue>
+
+#include "uni_nav/mcap/compression.h"
+#include "uni_nav/mcap/wire.h"
+
+namespace uni_nav {
+namespace mcap {
+
+namespace {
+
+constexpr uint64_t kRecordPrefix = 9;  // opcode + u64 length
+constexpr uint64_t kFooterRecordSize = kRecordPrefix + 20;
+
+Decompressor& threadDecompressor() {
+  thread_local Decompressor d;
+  return d;
+}
+
+bool isSummaryOnly(uint8_t op) {
+  switch (static_cast<Opcode>(op)) {
+    case Opcode::kChunkIndex:
+    case Opcode::kAttachmentIndex:
+    case Opcode::kMetadataIndex:
+    case Opcode::kStatistics:
+    case Opcode::kSummaryOffset:
+      return true;
+    default:
+      return false;
+  }
+}
+
+std::string u64s(uint64_t v) { return std::to_string(v); }
+
+/// The size the compressed frame itself declares, when it declares one (a cheap check against lying headers).
+bool frameDeclaredSize(const std::string& compression, const uint8_t* src, uint64_t n, uint64_t* size) {
+  if (compression == "zstd") {
+    const unsigned long long s = ZSTD_getFrameContentSize(src, n);
+    if (s == ZSTD_CONTENTSIZE_UNKNOWN || s == ZSTD_CONTENTSIZE_ERROR) return false;
+    *size = s;
+    return true;
+  }
+  if (compression == "lz4") {
+    LZ4F_dctx* ctx = nullptr;
+    if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) return false;
+    LZ4F_frameInfo_t info;
+    std::memset(&info, 0, sizeof(info));
+    size_t consumed = n;
+    const size_t r = LZ4F_getFrameInfo(ctx, &info, src, &consumed);
+    LZ4F_freeDecompressionContext(ctx);
+    if (LZ4F_isError(r) || info.contentSize == 0) return false;
+    *size = info.contentSize;
+    return true;
+  }
+  return false;
+}
+
+/// Iterates the records of a byte range: calls `fn(opcode, offset, content, length)`; stops at the first record
+/// that does not fit and returns why (kOk when the range ends exactly at a record boundary).
+template <typename Fn>
+Status forEachRecord(const uint8_t* data, uint64_t begin, uint64_t end, Fn&& fn, uint64_t* stop_offset) {
+  uint64_t pos = begin;
+  while (pos < end) {
+    if (end - pos < kRecordPrefix) {
+      *stop_offset = pos;
+      return Status(StatusCode::kTruncated, "partial record header (" + u64s(end - pos) + " bytes)", pos);
+    }
+    const uint8_t op = data[pos];
+    uint64_t len;
+    std::memcpy(&len, data + pos + 1, 8);
+    if (len > end - pos - kRecordPrefix) {
+      *stop_offset = pos;
+      return Status(StatusCode::kTruncated,
+                    "record claims " + u64s(len) + " bytes, only " + u64s(end - pos - kRecordPrefix) + " remain",
+                    pos, op);
+    }
+    if (!fn(op, pos, data + pos + kRecordPrefix, len)) {
+      *stop_offset = pos;
+      return Status::ok();
+    }
+    pos += kRecordPrefix + len;
+  }
+  *stop_offset = pos;
+  return Status::ok();
+}
+
+Status withOffset(Status s, uint64_t offset, uint8_t opcode) {
+  s.offset = offset;
+  s.opcode = opcode;
+  return s;
+}
+
+}  // namespace
+
+Status forEachChunkRecord(const Chunk& chunk, uint64_t chunk_offset, bool verify_crc, uint64_t max_size,
+                          std::vector<uint8_t>* buffer, const std::function<void(const RecordInfo&)>& record) {
+  const uint8_t kChunk = static_cast<uint8_t>(Opcode::kChunk);
+  if (!isSupportedCompression(chunk.compression))
+    return Status(StatusCode::kUnsupported, "unknown chunk compression '" + chunk.compression + "'", chunk_offset,
+                  kChunk);
+  if (chunk.compression.empty() && chunk.uncompressed_size != chunk.records_size)
+    return Status(StatusCode::kInvalidRecord,
+                  "uncompressed chunk holds " + u64s(chunk.records_size) + " bytes but declares " +
+                      u64s(chunk.uncompressed_size),
+                  chunk_offset, kChunk);
+  if (chunk.uncompressed_size > max_size)
+    return Status(StatusCode::kInvalidRecord,
+                  "chunk declares " + u64s(chunk.uncompressed_size) + " uncompressed bytes (limit " + u64s(max_size) +
+                      ")",
+                  chunk_offset, kChunk);
+  uint64_t declared;
+  if (frameDeclaredSize(chunk.compression, chunk.records, chunk.records_size, &declared) &&
+      declared != chunk.uncompressed_size)
+    return Status(StatusCode::kInvalidRecord,
+                  "chunk declares " + u64s(chunk.uncompressed_size) + " uncompressed bytes, its " + chunk.compression +
+                      " frame " + u64s(declared),
+                  chunk_offset, kChunk);
+  const uint8_t* records = chunk.records;
+  if (!chunk.compression.empty()) {
+    if (buffer->size() < chunk.uncompressed_size) buffer->resize(chunk.uncompressed_size);
+    Status s = threadDecompressor().decompress(chunk.compression, chunk.records, chunk.records_size, buffer->data(),
+                                               chunk.uncompressed_size);
+    if (!s) return withOffset(s, chunk_offset, kChunk);
+    records = buffer->data();
+  }
+  if (verify_crc && chunk.uncompressed_crc != 0) {
+    const uint32_t crc = crc32(0, records, chunk.uncompressed_size);
+    if (crc != chunk.uncompressed_crc) {
+      char buf[96];
+      std::snprintf(buf, sizeof(buf), "chunk CRC 0x%08x, records give 0x%08x", chunk.uncompressed_crc, crc);
+      return Status(StatusCode::kCrcMismatch, buf, chunk_offset, kChunk);
+    }
+  }
+  uint64_t stop = 0;
+  Status s = forEachRecord(
+      records, 0, chunk.uncompressed_size,
+      [&](uint8_t op, uint64_t pos, const uint8_t* content, uint64_t len) {
+        RecordInfo info;
+        info.opcode = op;
+        info.offset = chunk_offset;
+        info.offset_in_chunk = pos;
+        info.content = content;
+        info.length = len;
+        info.in_chunk = true;
+        record(info);
+        return true;
+      },
+      &stop);
+  if (!s) {
+    s.message = "inside the chunk at offset " + u64s(stop) + " of its records: " + s.message;
+    return withOffset(s, chunk_offset, kChunk);
+  }
+  return Status::ok();
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Streaming
+
+namespace {
+
+class StreamReader {
+ public:
+  StreamReader(const Source& src, StreamVisitor& v, const StreamOptions& o) : src_(src), v_(v), o_(o) {}
+
+  StreamResult run() {
+    const uint8_t* d = src_.data();
+    const uint64_t n = src_.size();
+    if (n < sizeof(kMagic)) {
+      const bool prefix = std::memcmp(d, kMagic, static_cast<size_t>(n)) == 0;
+      result_.status = Status(prefix ? StatusCode::kTruncated : StatusCode::kNotMcap,
+                              "file of " + u64s(n) + " bytes is shorter than the MCAP magic");
+      return result_;
+    }
+    if (std::memcmp(d, kMagic, sizeof(kMagic)) != 0) {
+      result_.status = Status(StatusCode::kNotMcap, "bad magic at offset 0");
+      return result_;
+    }
+    uint64_t stop = 0;
+    Status s = forEachRecord(
+        d, sizeof(kMagic), n, [&](uint8_t op, uint64_t pos, const uint8_t* c, uint64_t len) {
+          return topLevel(op, pos, c, len);
+        },
+        &stop);
+    result_.end_offset = stop;
+    if (!s) {
+      result_.status = s;
+    } else if (!result_.has_footer) {
+      result_.status = stop_status_.isOk()
+                           ? Status(StatusCode::kTruncated, "file ends after " + u64s(n) + " bytes without a Footer",
+                                    stop)
+                           : stop_status_;
+    } else {
+      result_.status = stop_status_;
+    }
+    return result_;
+  }
+
+ private:
+  void problem(const Status& s) {
+    ++result_.problems;
+    v_.onProblem(s);
+  }
+
+  RecordInfo info(uint8_t op, uint64_t pos, const uint8_t* c, uint64_t len) const {
+    RecordInfo i;
+    i.opcode = op;
+    i.offset = pos;
+    i.content = c;
+    i.length = len;
+    i.in_summary = in_summary_;
+    return i;
+  }
+
+  // Returns false to stop reading (Footer reached, or an invalid opcode).
+  bool topLevel(uint8_t op, uint64_t pos, const uint8_t* c, uint64_t len) {
+    if (op == 0) {
+      stop_status_ = Status(StatusCode::kInvalidRecord, "opcode 0x00 is invalid", pos, op);
+      result_.has_footer = false;
+      return false;
+    }
+    if (isSummaryOnly(op)) in_summary_ = true;
+    const RecordInfo ri = info(op, pos, c, len);
+    ++result_.records;
+    v_.onRecord(ri);
+    switch (static_cast<Opcode>(op)) {
+      case Opcode::kHeader: {
+        Header h;
+        Status s = parseHeader(c, len, &h);
+        if (!s) problem(withOffset(s, pos, op));
+        else v_.onHeader(h);
+        if (pos != sizeof(kMagic)) problem(Status(StatusCode::kInvalidRecord, "Header not first", pos, op));
+        break;
+      }
+      case Opcode::kSchema: {
+        Schema r;
+        Status s = parseSchema(c, len, &r);
+        if (!s) problem(withOffset(s, pos, op));
+        else v_.onSchema(r, ri);
+        break;
+      }
+      case Opcode::kChannel: {
+        Channel r;
+        Status s = parseChannel(c, len, &r);
+        if (!s) problem(withOffset(s, pos, op));
+        else v_.onChannel(r, ri);
+        break;
+      }
+      case Opcode::kMessage: {
+        Message r;
+        Status s = parseMessage(c, len, &r);
+        if (!s) problem(withOffset(s, pos, op));
+        else {
+          ++result_.messages;
+          v_.onMessage(r, ri);
+        }
+        break;
+      }
+      case Opcode::kChunk:
+        chunk(ri);
+        break;
+      case Opcode::kMessageIndex: {
+        MessageIndex r;
+        Status s = parseMessageIndex(c, len, &r);
+        if (!s) problem(withOffset(s, pos, op));
+        else v_.onMessageIndex(r, ri);
+        break;
+      }
+      case Opcode::kAttachment: {
+        Attachment r;
+        uint64_t crc_at = 0;
+        Status s = parseAttachment(c, len, &r, &crc_at);
+        if (!s) {
+          problem(withOffset(s, pos, op));
+          break;
+        }
+        if (o_.verify_crcs && r.crc != 0) {
+          const uint32_t crc = crc32(0, c, crc_at);
+          if (crc != r.crc) {
+            char buf[128];
+            std::snprintf(buf, sizeof(buf), "attachment '%s': CRC 0x%08x, content gives 0x%08x", r.name.c_str(),
+                          r.crc, crc);
+            problem(Status(StatusCode::kCrcMismatch, buf, pos, op));
+          }
+        }
+        v_.onAttachment(r, ri);
+        break;
+      }
+      case Opcode::kMetadata: {
+        Metadata r;
+        Status s = parseMetadata(c, len, &r);
+        if (!s) problem(withOffset(s, pos, op));
+        else v_.onMetadata(r, ri);
+        break;
+      }
+      case Opcode::kDataEnd: {
+        DataEnd r;
+        Status s = parseDataEnd(c, len, &r);
+        if (!s) {
+          problem(withOffset(s, pos, op));
+        } else {
+          if (o_.verify_data_section_crc && r.data_section_crc != 0) {
+            const uint32_t crc = crc32(0, src_.data(), pos);
+            if (crc != r.data_section_crc) {
+              char buf[96];
+              std::snprintf(buf, sizeof(buf), "data section CRC 0x%08x, content gives 0x%08x", r.data_section_crc,
+                            crc);
+              problem(Status(StatusCode::kCrcMismatch, buf, pos, op));
+            }
+          }
+          v_.onDataEnd(r, ri);
+        }
+        in_summary_ = true;
+        break;
+      }
+      case Opcode::kFooter: {
+        Footer r;
+        Status s = parseFooter(c, len, &r);
+        if (!s) {
+          stop_status_ = withOffset(s, pos, op);
+          return false;
+        }
+        v_.onFooter(r, ri);
+        const uint64_t after = pos + kRecordPrefix + len;
+        const uint64_t n = src_.size();
+        if (n - after < sizeof(kMagic)) {
+          stop_status_ = Status(StatusCode::kTruncated, "closing magic missing after the Footer", after);
+        } else if (std::memcmp(src_.data() + after, kMagic, sizeof(kMagic)) != 0) {
+          stop_status_ = Status(StatusCode::kInvalidRecord, "bad closing magic after the Footer", after);
+        } else {
+          result_.has_footer = true;
+          if (n - after > sizeof(kMagic))
+            problem(Status(StatusCode::kInvalidRecord,
+                           u64s(n - after - sizeof(kMagic)) + " bytes after the closing magic", after + 8));
+        }
+        return false;
+      }
+      default:
+        break;  // summary records (reported via onRecord), unknown and private opcodes: skipped
+    }
+    return true;
+  }
+
+  void chunk(const RecordInfo& ri) {
+    Chunk ch;
+    Status s = parseChunk(ri.content, ri.length, &ch);
+    if (!s) {
+      problem(withOffset(s, ri.offset, ri.opcode));
+      return;
+    }
+    ++result_.chunks;
+    v_.onChunk(ch, ri);
+    if (!o_.decompress_chunks) {
+      v_.onChunkEnd(ch, ri, false);
+      return;
+    }
+    // Records are delivered only after the whole chunk checked out (or with keep_bad_chunks), so that a skipped
+    // chunk delivers nothing.
+    pending_.clear();
+    s = forEachChunkRecord(ch, ri.offset, o_.verify_crcs, o_.max_chunk_uncompressed_size, &buffer_,
+                           [&](const RecordInfo& r) { pending_.push_back(r); });
+    const bool crc_only = s.code == StatusCode::kCrcMismatch;
+    if (!s) problem(s);
+    if (crc_only && !o_.keep_bad_chunks) {
+      v_.onChunkEnd(ch, ri, false);
+      return;
+    }
+    if (crc_only) {
+      // Re-read without the CRC check to deliver the records.
+      pending_.clear();
+      (void)forEachChunkRecord(ch, ri.offset, false, o_.max_chunk_uncompressed_size, &buffer_,
+                               [&](const RecordInfo& r) { pending_.push_back(r); });
+    }
+    for (const RecordInfo& r : pending_) inner(r);
+    v_.onChunkEnd(ch, ri, !pending_.empty() || s.isOk());
+  }
+
+  void inner(const RecordInfo& r) {
+    ++result_.records;
+    v_.onRecord(r);
+    switch (static_cast<Opcode>(r.opcode)) {
+      case Opcode::kSchema: {
+        Schema x;
+        Status s = parseSchema(r.content, r.length, &x);
+        if (!s) problem(withOffset(s, r.offset, r.opcode));
+        else v_.onSchema(x, r);
+        break;
+      }
+      case Opcode::kChannel: {
+        Channel x;
+        Status s = parseChannel(r.content, r.length, &x);
+        if (!s) problem(withOffset(s, r.offset, r.opcode));
+        else v_.onChannel(x, r);
+        break;
+      }
+      case Opcode::kMessage: {
+        Message x;
+        Status s = parseMessage(r.content, r.length, &x);
+        if (!s) problem(withOffset(s, r.offset, r.opcode));
+        else {
+          ++result_.messages;
+          v_.onMessage(x, r);
+        }
+        break;
+      }
+      default:
+        break;  // other records do not belong in chunks; unknown/private ones are skipped
+    }
+  }
+
+  const Source& src_;
+  StreamVisitor& v_;
+  StreamOptions o_;
+  StreamResult result_;
+  Status stop_status_;
+  bool in_summary_ = false;
+  std::vector<uint8_t> buffer_;
+  std::vector<RecordInfo> pending_;
+};
+
+}  // namespace
+
+StreamResult readStream(const Source& source, StreamVisitor& visitor, const StreamOptions& options) {
+  return StreamReader(source, visitor, options).run();
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Indexed reading
+
+IndexedReader::IndexedReader() = default;
+IndexedReader::~IndexedReader() = default;
+
+namespace {
+
+// Builds a summary from a forward scan of the whole file.
+class ScanVisitor : public StreamVisitor {
+ public:
+  explicit ScanVisitor(Summary* s) : s_(s) {}
+
+  void onHeader(const Header& h) override { s_->header = h; }
+  void onSchema(const Schema& r, const RecordInfo&) override { s_->schemas.emplace(r.id, r); }
+  void onChannel(const Channel& r, const RecordInfo&) override { s_->channels.emplace(r.id, r); }
+  void onRecord(const RecordInfo& r) override {
+    if (!r.in_chunk && r.opcode != static_cast<uint8_t>(Opcode::kMessageIndex)) closeChunk();
+  }
+  void onMessage(const Message& m, const RecordInfo& r) override {
+    Statistics& st = s_->statistics;
+    if (st.message_count == 0 || m.log_time < st.message_start_time) st.message_start_time = m.log_time;
+    if (st.message_count == 0 || m.log_time > st.message_end_time) st.message_end_time = m.log_time;
+    st.message_count++;
+    st.channel_message_counts[m.channel_id]++;
+    if (!r.in_chunk) {
+      s_->unchunked_messages.push_back(MessageLocation{m.log_time, r.offset, m.channel_id});
+    } else if (open_) {
+      if (!chunk_has_message_) {
+        current_.message_start_time = current_.message_end_time = m.log_time;
+      }
+      chunk_has_message_ = true;
+      current_.message_start_time = std::min(current_.message_start_time, m.log_time);
+      current_.message_end_time = std::max(current_.message_end_time, m.log_time);
+      seen_channels_.insert(m.channel_id);
+    }
+  }
+  void onChunk(const Chunk& c, const RecordInfo& r) override {
+    closeChunk();
+    current_ = ChunkIndex{};
+    current_.chunk_start_offset = r.offset;
+    current_.chunk_length = kRecordPrefix + r.length;
+    current_.compression = c.compression;
+    current_.compressed_size = c.records_size;
+    current_.uncompressed_size = c.uncompressed_size;
+    current_.message_start_time = c.message_start_time;
+    current_.message_end_time = c.message_end_time;
+    chunk_has_message_ = false;
+    seen_channels_.clear();
+    open_ = false;
+  }
+  void onChunkEnd(const Chunk&, const RecordInfo&, bool records_read) override {
+    // Only chunks whose records checked out go into the index: damaged ones are skipped when reading.
+    open_ = records_read;
+    if (open_) {
+      // The chunk's channels: keys of message_index_offsets get filled from the MessageIndex records that follow;
+      // remember what the records showed in case there are none.
+      for (uint16_t ch : seen_channels_) current_.message_index_offsets.emplace(ch, 0);
+    }
+  }
+  void onMessageIndex(const MessageIndex& mi, const RecordInfo& r) override {
+    if (!open_ || r.in_chunk) return;
+    current_.message_index_offsets[mi.channel_id] = r.offset;
+    current_.message_index_length += kRecordPrefix + r.length;
+  }
+  void onAttachment(const Attachment& a, const RecordInfo& r) override {
+    closeChunk();
+    AttachmentIndex ai;
+    ai.offset = r.offset;
+    ai.length = kRecordPrefix + r.length;
+    ai.log_time = a.log_time;
+    ai.create_time = a.create_time;
+    ai.data_size = a.data.size();
+    ai.name = a.name;
+    ai.media_type = a.media_type;
+    s_->attachment_indexes.push_back(ai);
+  }
+  void onMetadata(const Metadata& m, const RecordInfo& r) override {
+    closeChunk();
+    s_->metadata_indexes.push_back(MetadataIndex{r.offset, kRecordPrefix + r.length, m.name});
+  }
+  void onProblem(const Status& s) override { s_->problems.push_back(s); }
+  void finish() {
+    closeChunk();
+    Statistics& st = s_->statistics;
+    st.schema_count = static_cast<uint16_t>(s_->schemas.size());
+    st.channel_count = static_cast<uint32_t>(s_->channels.size());
+    st.attachment_count = static_cast<uint32_t>(s_->attachment_indexes.size());
+    st.metadata_count = static_cast<uint32_t>(s_->metadata_indexes.size());
+    st.chunk_count = static_cast<uint32_t>(s_->chunk_indexes.size());
+    s_->has_statistics = true;
+  }
+
+ private:
+  void closeChunk() {
+    if (!open_) return;
+    open_ = false;
+    s_->chunk_indexes.push_back(current_);
+  }
+
+  Summary* s_;
+  ChunkIndex current_;
+  bool open_ = false;
+  bool chunk_has_message_ = false;
+  std::set<uint16_t> seen_channels_;
+};
+
+}  // namespace
+
+Status IndexedReader::open(const Source& source, const StreamOptions& scan_options) {
+  source_ = &source;
+  summary_ = Summary{};
+  const uint8_t* d = source.data();
+  const uint64_t n = source.size();
+  if (n < sizeof(kMagic) || std::memcmp(d, kMagic, sizeof(kMagic)) != 0) {
+    const bool prefix = n < sizeof(kMagic) && std::memcmp(d, kMagic, static_cast<size_t>(n)) == 0;
+    return Status(prefix ? StatusCode::kTruncated : StatusCode::kNotMcap,
+                  n < sizeof(kMagic) ? "file of " + u64s(n) + " bytes is shorter than the MCAP magic"
+                                     : std::string("bad magic at offset 0"));
+  }
+  // The footer sits right before the closing magic.
+  bool footer_ok = false;
+  Footer footer;
+  if (n >= 2 * sizeof(kMagic) + kFooterRecordSize &&
+      std::memcmp(d + n - sizeof(kMagic), kMagic, sizeof(kMagic)) == 0) {
+    const uint64_t at = n - sizeof(kMagic) - kFooterRecordSize;
+    uint64_t len;
+    std::memcpy(&len, d + at + 1, 8);
+    if (d[at] == static_cast<uint8_t>(Opcode::kFooter) && len == 20 &&
+        parseFooter(d + at + kRecordPrefix, 20, &footer).isOk())
+      footer_ok = true;
+    // Header.
+    if (n >= sizeof(kMagic) + kRecordPrefix && d[sizeof(kMagic)] == static_cast<uint8_t>(Opcode::kHeader)) {
+      uint64_t hl;
+      std::memcpy(&hl, d + sizeof(kMagic) + 1, 8);
+      if (hl <= n - sizeof(kMagic) - kRecordPrefix)
+        (void)parseHeader(d + sizeof(kMagic) + kRecordPrefix, hl, &summary_.header);
+    }
+    if (footer_ok && footer.summary_start != 0) {
+      const uint64_t summary_end = at;
+      if (footer.summary_start < sizeof(kMagic) || footer.summary_start > summary_end) {
+        summary_.problems.push_back(Status(StatusCode::kInvalidRecord,
+                                           "Footer summary_start " + u64s(footer.summary_start) +
+                                               " is outside the file",
+                                           at, static_cast<int>(Opcode::kFooter)));
+      } else {
+        Status s = readSummarySection(footer.summary_start, summary_end);
+        if (s) {
+          summary_.has_summary_section = true;
+          const bool has_messages = !summary_.has_statistics || summary_.statistics.message_count > 0;
+          if (summary_.chunk_indexes.empty() && has_messages) scanUnchunkedMessages();
+          return Status::ok();
+        }
+        summary_.problems.push_back(s);
+      }
+    }
+  }
+  // No usable summary: rebuild everything from a forward scan.
+  const std::vector<Status> problems = summary_.problems;
+  summary_ = Summary{};
+  summary_.problems = problems;
+  scan(scan_options);
+  return Status::ok();
+}
+
+Status IndexedReader::readSummarySection(uint64_t start, uint64_t end) {
+  const uint8_t* d = source_->data();
+  uint64_t stop = 0;
+  Status problem;
+  Status s = forEachRecord(
+      d, start, end,
+      [&](uint8_t op, uint64_t pos, const uint8_t* c, uint64_t len) {
+        Status r;
+        switch (static_cast<Opcode>(op)) {
+          case Opcode::kSchema: {
+            Schema x;
+            r = parseSchema(c, len, &x);
+            if (r) summary_.schemas.emplace(x.id, std::move(x));
+            break;
+          }
+          case Opcode::kChannel: {
+            Channel x;
+            r = parseChannel(c, len, &x);
+            if (r) summary_.channels.emplace(x.id, std::move(x));
+            break;
+          }
+          case Opcode::kStatistics:
+            r = parseStatistics(c, len, &summary_.statistics);
+            summary_.has_statistics = r.isOk();
+            break;
+          case Opcode::kChunkIndex: {
+            ChunkIndex x;
+            r = parseChunkIndex(c, len, &x);
+            if (r) {
+              if (x.chunk_start_offset >= source_->size() || x.chunk_length > source_->size() - x.chunk_start_offset)
+                r = Status(StatusCode::kInvalidRecord, "ChunkIndex points outside the file");
+              else
+                summary_.chunk_indexes.push_back(x);
+            }
+            break;
+          }
+          case Opcode::kAttachmentIndex: {
+            AttachmentIndex x;
+            r = parseAttachmentIndex(c, len, &x);
+            if (r) summary_.attachment_indexes.push_back(x);
+            break;
+          }
+          case Opcode::kMetadataIndex: {
+            MetadataIndex x;
+            r = parseMetadataIndex(c, len, &x);
+            if (r) summary_.metadata_indexes.push_back(x);
+            break;
+          }
+          default:
+            break;  // SummaryOffset, unknown and private records
+        }
+        if (!r) {
+          problem = withOffset(r, pos, op);
+          return false;
+        }
+        return true;
+      },
+      &stop);
+  if (!s) return s;
+  if (!problem.isOk()) return problem;
+  return Status::ok();
+}
+
+void IndexedReader::scan(const StreamOptions& options) {
+  ScanVisitor v(&summary_);
+  const StreamResult r = readStream(*source_, v, options);
+  v.finish();
+  summary_.scan_status = r.status;
+}
+
+void IndexedReader::scanUnchunkedMessages() {
+  // Messages outside chunks are not indexed by the summary: find them by skipping from record to record.
+  const uint8_t* d = source_->data();
+  uint64_t stop = 0;
+  (void)forEachRecord(
+      d, sizeof(kMagic), source_->size(),
+      [&](uint8_t op, uint64_t pos, const uint8_t* c, uint64_t len) {
+        if (op == static_cast<uint8_t>(Opcode::kMessage)) {
+          Message m;
+          if (parseMessage(c, len, &m)) summary_.unchunked_messages.push_back({m.log_time, pos, m.channel_id});
+        }
+        return op != static_cast<uint8_t>(Opcode::kDataEnd) && op != static_cast<uint8_t>(Opcode::kFooter) &&
+               !isSummaryOnly(op);
+      },
+      &stop);
+}
+
+namespace {
+
+struct LoadedChunk {
+  std::vector<uint8_t> buffer;
+  uint64_t pending = 0;  // messages of this chunk not yet delivered
+  uint64_t bytes = 0;    // decompressed bytes held for them
+};
+
+struct Pending {
+  Timestamp log_time;
+  uint64_t file_offset;      // chunk offset (or message offset outside chunks)
+  uint64_t offset_in_chunk;  // record position in the chunk
+  int chunk_slot;            // -1: outside chunks
+  const uint8_t* content;
+  uint64_t length;
+  bool operator>(const Pending& o) const {
+    if (log_time != o.log_time) return log_time > o.log_time;
+    if (file_offset != o.file_offset) return file_offset > o.file_offset;
+    return offset_in_chunk > o.offset_in_chunk;
+  }
+};
+
+}  // namespace
+
+Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCallback& callback,
+                                   const std::function<void(const Status&)>& on_problem) {
+  peak_chunk_bytes_ = 0;
+  if (!source_) return Status(StatusCode::kInvalidArgument, "readMessages before open");
+  std::set<uint16_t> wanted;
+  for (const auto& kv : summary_.channels)
+    if (o.topics.empty() || o.topics.count(kv.second.topic)) wanted.insert(kv.first);
+  auto want_channel = [&](uint16_t id) { return o.topics.empty() || wanted.count(id) > 0; };
+  auto in_range = [&](Timestamp t) { return t >= o.start && t < o.end; };
+
+  // Chunks that can hold wanted messages, by start time.
+  std::vector<const ChunkIndex*> chunks;
+  for (const ChunkIndex& ci : summary_.chunk_indexes) {
+    if (ci.message_end_time < o.start || ci.message_start_time >= o.end) continue;
+    if (!o.topics.empty() && !ci.message_index_offsets.empty()) {
+      bool any = false;
+      for (const auto& kv : ci.message_index_offsets) any = any || wanted.count(kv.first) > 0;
+      if (!any) continue;
+    }
+    chunks.push_back(&ci);
+  }
+  std::stable_sort(chunks.begin(), chunks.end(), [](const ChunkIndex* a, const ChunkIndex* b) {
+    return a->message_start_time < b->message_start_time;
+  });
+
+  std::priority_queue<Pending, std::vector<Pending>, std::greater<Pending>> heap;
+  for (const MessageLocation& m : summary_.unchunked_messages) {
+    if (!in_range(m.log_time) || !want_channel(m.channel_id)) continue;
+    uint64_t len;
+    std::memcpy(&len, source_->data() + m.offset + 1, 8);
+    heap.push(Pending{m.log_time, m.offset, 0, -1, source_->data() + m.offset + kRecordPrefix, len});
+  }
+
+  std::vector<std::unique_ptr<LoadedChunk>> slots;
+  std::vector<int> free_slots;
+  uint64_t held = 0;
+  size_t next_chunk = 0;
+  const uint8_t* d = source_->data();
+
+  auto load = [&](const ChunkIndex& ci) {
+    const uint64_t at = ci.chunk_start_offset;
+    Chunk ch;
+    uint64_t len = 0;
+    Status s;
+    if (ci.chunk_length < kRecordPrefix || d[at] != static_cast<uint8_t>(Opcode::kChunk) ||
+        (std::memcpy(&len, d + at + 1, 8), len > ci.chunk_length - kRecordPrefix))
+      s = Status(StatusCode::kIndexMismatch, "ChunkIndex does not point at a Chunk record", at,
+                 static_cast<int>(Opcode::kChunk));
+    else
+      s = parseChunk(d + at + kRecordPrefix, len, &ch);
+    if (!s) {
+      if (on_problem) on_problem(withOffset(s, at, static_cast<uint8_t>(Opcode::kChunk)));
+      return;
+    }
+    int slot;
+    if (!free_slots.empty()) {
+      slot = free_slots.back();
+      free_slots.pop_back();
+    } else {
+      slot = static_cast<int>(slots.size());
+      slots.emplace_back(new LoadedChunk);
+    }
+    LoadedChunk& lc = *slots[static_cast<size_t>(slot)];
+    std::vector<Pending> found;
+    s = forEachChunkRecord(ch, at, o.verify_crcs, uint64_t{1} << 40, &lc.buffer, [&](const RecordInfo& r) {
+      if (r.opcode != static_cast<uint8_t>(Opcode::kMessage)) return;
+      Message m;
+      if (!parseMessage(r.content, r.length, &m) || !in_range(m.log_time) || !want_channel(m.channel_id)) return;
+      found.push_back(Pending{m.log_time, at, r.offset_in_chunk, slot, r.content, r.length});
+    });
+    // A chunk cut short still delivers the messages before the cut; other failures deliver nothing.
+    if (!s && on_problem) on_problem(s);
+    if (found.empty()) {
+      free_slots.push_back(slot);
+      return;
+    }
+    lc.pending = found.size();
+    lc.bytes = ch.compression.empty() ? 0 : ch.uncompressed_size;
+    held += lc.bytes;
+    peak_chunk_bytes_ = std::max(peak_chunk_bytes_, held);
+    for (const Pending& p : found) heap.push(p);
+  };
+
+  while (true) {
+    // Load every chunk that may hold a message earlier than the earliest one pending.
+    while (next_chunk < chunks.size() &&
+           (heap.empty() || chunks[next_chunk]->message_start_time <= heap.top().log_time)) {
+      load(*chunks[next_chunk++]);
+    }
+    if (heap.empty()) break;
+    const Pending p = heap.top();
+    heap.pop();
+    Message m;
+    (void)parseMessage(p.content, p.length, &m);
+    const auto ch = summary_.channels.find(m.channel_id);
+    if (ch == summary_.channels.end()) {
+      if (on_problem)
+        on_problem(Status(StatusCode::kInvalidRecord, "message on unknown channel " + std::to_string(m.channel_id),
+                          p.file_offset, static_cast<int>(Opcode::kMessage)));
+    } else {
+      const auto sc = summary_.schemas.find(ch->second.schema_id);
+      const Schema* schema = sc == summary_.schemas.end() ? nullptr : &sc->second;
+      if (!callback(m, ch->second, schema)) break;
+    }
+    if (p.chunk_slot >= 0) {
+      LoadedChunk& lc = *slots[static_cast<size_t>(p.chunk_slot)];
+      if (--lc.pending == 0) {
+        held -= lc.bytes;
+        free_slots.push_back(p.chunk_slot);
+      }
+    }
+  }
+  return Status::ok();
+}
+
+Status IndexedReader::readAttachment(const AttachmentIndex& index, Attachment* out) const {
+  const uint8_t* d = source_->data();
+  const uint64_t n = source_->size();
+  if (index.offset >= n || n - index.offset < kRecordPrefix || d[index.offset] != static_cast<uint8_t>(Opcode::kAttachment))
+    return Status(StatusCode::kIndexMismatch, "AttachmentIndex '" + index.name + "' does not point at an Attachment",
+                  index.offset, static_cast<int>(Opcode::kAttachment));
+  uint64_t len;
+  std::memcpy(&len, d + index.offset + 1, 8);
+  if (len > n - index.offset - kRecordPrefix)
+    return Status(StatusCode::kTruncated, "attachment runs past the end of the file", index.offset,
+                  static_cast<int>(Opcode::kAttachment));
+  return withOffset(parseAttachment(d + index.offset + kRecordPrefix, len, out), index.offset,
+                    static_cast<uint8_t>(Opcode::kAttachment));
+}
+
+Status IndexedReader::readMetadata(const MetadataIndex& index, Metadata* out) const {
+  const uint8_t* d = source_->data();
+  const uint64_t n = source_->size();
+  if (index.offset >= n || n - index.offset < kRecordPrefix || d[index.offset] != static_cast<uint8_t>(Opcode::kMetadata))
+    return Status(StatusCode::kIndexMismatch, "MetadataIndex '" + index.name + "' does not point at a Metadata record",
+                  index.offset, static_cast<int>(Opcode::kMetadata));
+  uint64_t len;
+  std::memcpy(&len, d + index.offset + 1, 8);
+  if (len > n - index.offset - kRecordPrefix)
+    return Status(StatusCode::kTruncated, "metadata runs past the end of the file", index.offset,
+                  static_cast<int>(Opcode::kMetadata));
+  return withOffset(parseMetadata(d + index.offset + kRecordPrefix, len, out), index.offset,
+                    static_cast<uint8_t>(Opcode::kMetadata));
+}
+
+}  // namespace mcap
+}  // namespace uni_nav
