@@ -25,6 +25,7 @@ PACKAGES=(
   librosbag-dev python3-rosbag
   librostest-dev python3-rostest
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libzstd-dev liblz4-dev zlib1g-dev libprotobuf-dev nlohmann-json3-dev
   procps
 )
 
