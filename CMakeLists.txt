@@ -44,7 +44,8 @@ add_library(uni_nav_mcap
   src/mcap/compression.cpp
   src/mcap/wire.cpp
   src/mcap/reader.cpp
-  src/mcap/writer.cpp)
+  src/mcap/writer.cpp
+  src/mcap/tools.cpp)
 target_include_directories(uni_nav_mcap PUBLIC include)
 target_link_libraries(uni_nav_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB)
 set_target_properties(uni_nav_mcap PROPERTIES POSITION_INDEPENDENT_CODE ON)

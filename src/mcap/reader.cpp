@@ -1,5 +1,6 @@
 #include "uni_nav/mcap/reader.h"
 
+#define ZSTD_STATIC_LINKING_ONLY  // ZSTD_decompressBound
 #include <lz4frame.h>
 #include <zstd.h>
 
@@ -38,27 +39,38 @@ bool isSummaryOnly(uint8_t op) {
 
 std::string u64s(uint64_t v) { return std::to_string(v); }
 
-/// The size the compressed frame itself declares, when it declares one (a cheap check against lying headers).
-bool frameDeclaredSize(const std::string& compression, const uint8_t* src, uint64_t n, uint64_t* size) {
+/// What the compressed frame itself says about its decompressed size: `exact` when its header declares it,
+/// otherwise an upper bound when one can be derived. A cheap check against chunk headers that lie.
+void frameSize(const std::string& compression, const uint8_t* src, uint64_t n, bool* has_exact, uint64_t* exact,
+               uint64_t* upper) {
+  *has_exact = false;
+  *upper = std::numeric_limits<uint64_t>::max();
   if (compression == "zstd") {
     const unsigned long long s = ZSTD_getFrameContentSize(src, n);
-    if (s == ZSTD_CONTENTSIZE_UNKNOWN || s == ZSTD_CONTENTSIZE_ERROR) return false;
-    *size = s;
-    return true;
+    if (s != ZSTD_CONTENTSIZE_UNKNOWN && s != ZSTD_CONTENTSIZE_ERROR) {
+      *has_exact = true;
+      *exact = s;
+    }
+    const unsigned long long b = ZSTD_decompressBound(src, n);
+    if (b != ZSTD_CONTENTSIZE_ERROR) *upper = b;
+    return;
   }
   if (compression == "lz4") {
     LZ4F_dctx* ctx = nullptr;
-    if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) return false;
-    LZ4F_frameInfo_t info;
-    std::memset(&info, 0, sizeof(info));
-    size_t consumed = n;
-    const size_t r = LZ4F_getFrameInfo(ctx, &info, src, &consumed);
-    LZ4F_freeDecompressionContext(ctx);
-    if (LZ4F_isError(r) || info.contentSize == 0) return false;
-    *size = info.contentSize;
-    return true;
+    if (!LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) {
+      LZ4F_frameInfo_t info;
+      std::memset(&info, 0, sizeof(info));
+      size_t consumed = n;
+      const size_t r = LZ4F_getFrameInfo(ctx, &info, src, &consumed);
+      LZ4F_freeDecompressionContext(ctx);
+      if (!LZ4F_isError(r) && info.contentSize != 0) {
+        *has_exact = true;
+        *exact = info.contentSize;
+      }
+    }
+    // An LZ4 sequence expands at most ~255 times.
+    *upper = n * 256 + (uint64_t{1} << 20);
   }
-  return false;
 }
 
 /// Iterates the records of a byte range: calls `fn(opcode, offset, content, length)`; stops at the first record
@@ -114,12 +126,18 @@ Status forEachChunkRecord(const Chunk& chunk, uint64_t chunk_offset, bool verify
                   "chunk declares " + u64s(chunk.uncompressed_size) + " uncompressed bytes (limit " + u64s(max_size) +
                       ")",
                   chunk_offset, kChunk);
-  uint64_t declared;
-  if (frameDeclaredSize(chunk.compression, chunk.records, chunk.records_size, &declared) &&
-      declared != chunk.uncompressed_size)
+  bool has_exact = false;
+  uint64_t exact = 0, upper = 0;
+  frameSize(chunk.compression, chunk.records, chunk.records_size, &has_exact, &exact, &upper);
+  if (has_exact && exact != chunk.uncompressed_size)
     return Status(StatusCode::kInvalidRecord,
                   "chunk declares " + u64s(chunk.uncompressed_size) + " uncompressed bytes, its " + chunk.compression +
-                      " frame " + u64s(declared),
+                      " frame " + u64s(exact),
+                  chunk_offset, kChunk);
+  if (chunk.uncompressed_size > upper)
+    return Status(StatusCode::kInvalidRecord,
+                  "chunk declares " + u64s(chunk.uncompressed_size) + " uncompressed bytes, more than its " +
+                      u64s(chunk.records_size) + " " + chunk.compression + " bytes can hold (" + u64s(upper) + ")",
                   chunk_offset, kChunk);
   const uint8_t* records = chunk.records;
   if (!chunk.compression.empty()) {
@@ -540,6 +558,7 @@ class ScanVisitor : public StreamVisitor {
 
 Status IndexedReader::open(const Source& source, const StreamOptions& scan_options) {
   source_ = &source;
+  max_chunk_size_ = scan_options.max_chunk_uncompressed_size;
   summary_ = Summary{};
   const uint8_t* d = source.data();
   const uint64_t n = source.size();
@@ -769,7 +788,7 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     }
     LoadedChunk& lc = *slots[static_cast<size_t>(slot)];
     std::vector<Pending> found;
-    s = forEachChunkRecord(ch, at, o.verify_crcs, uint64_t{1} << 40, &lc.buffer, [&](const RecordInfo& r) {
+    s = forEachChunkRecord(ch, at, o.verify_crcs, max_chunk_size_, &lc.buffer, [&](const RecordInfo& r) {
       if (r.opcode != static_cast<uint8_t>(Opcode::kMessage)) return;
       Message m;
       if (!parseMessage(r.content, r.length, &m) || !in_range(m.log_time) || !want_channel(m.channel_id)) return;

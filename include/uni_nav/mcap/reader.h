@@ -137,6 +137,7 @@ class IndexedReader {
   const Source* source_ = nullptr;
   Summary summary_;
   uint64_t peak_chunk_bytes_ = 0;
+  uint64_t max_chunk_size_ = uint64_t{1} << 31;
 };
 
 /// Verifies the content of one chunk (decompression + CRC) and calls `record` for each record inside it.
