@@ -50,6 +50,9 @@ target_include_directories(uni_nav_mcap PUBLIC include)
 target_link_libraries(uni_nav_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB)
 set_target_properties(uni_nav_mcap PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+add_executable(uni_mcap_bench src/tools/uni_mcap_bench.cpp)
+target_link_libraries(uni_mcap_bench uni_nav_mcap PkgConfig::ZSTD)
+
 # --- Thin ROS adapters. ----------------------------------------------------------------------------------------------
 add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp)
 target_include_directories(uni_nav_ros PUBLIC include ${catkin_INCLUDE_DIRS})

@@ -25,7 +25,6 @@ import {
   hex,
   layout,
   nsToTime,
-  parseChunkContent,
   prettyJson,
   record,
   scanRecords,
@@ -504,7 +503,12 @@ function recoverable(bytes) {
       const name = c.str();
       const encoding = c.str();
       const data = c.take(c.u32());
-      if (!schemas.has(id)) schemas.set(id, { id, name, encoding, data_sha256: sha256(data), data_size: data.length });
+      if (!schemas.has(id)) {
+        // same entry as in chunked_zstd.mcap's manifest (checked to describe these bytes)
+        const full = zstdFix.exp.schemas.find((x) => x.id === id);
+        check(full && full.name === name && full.encoding === encoding && full.data_sha256 === sha256(data), "schema as in source");
+        schemas.set(id, full);
+      }
     } else if (r.opcode === Op.CHANNEL) {
       const id = c.u16();
       const schemaId = c.u16();
@@ -875,7 +879,8 @@ const mcapAtt = (a) => ({ name: a.name, mediaType: a.mediaType, logTime: a.logTi
       withDecoded: true,
       decoded_conventions: "ROS field names; time as {sec,nsec}; fixed arrays as JSON arrays; the message sequence equals header.seq on /imu/data",
       ros1_md5sums: md5,
-      ros1_md5_verified: "the md5sums above were computed from the schema texts in this file with the genmsg algorithm (gen_fixtures.mjs/schemas.mjs ros1Md5) and are equal to the published values for sensor_msgs/Imu (6a62c6daae103f4ff57a132d6f95cec2) and std_msgs/String (992ce8a1687cec8c8bd883ec73ca41d1)",
+      ros1_md5_verified: true,
+      ros1_md5_note: "the md5sums above were computed from the schema texts in this file with the genmsg algorithm (gen_fixtures.mjs/schemas.mjs ros1Md5) and are equal to the published values for sensor_msgs/Imu (6a62c6daae103f4ff57a132d6f95cec2) and std_msgs/String (992ce8a1687cec8c8bd883ec73ca41d1)",
     },
   );
 }

@@ -43,7 +43,13 @@ function ok(cond, what) {
 function eqJson(a, b, what) {
   const ja = JSON.stringify(a);
   const jb = JSON.stringify(b);
-  if (!ok(ja === jb, what)) console.log(`  expected ${ja.slice(0, 300)}\n  got      ${jb.slice(0, 300)}`);
+  if (ok(ja === jb, what)) return;
+  if (Array.isArray(a) && Array.isArray(b)) {
+    const i = a.findIndex((x, k) => JSON.stringify(x) !== JSON.stringify(b[k]));
+    const at = i < 0 ? Math.min(a.length, b.length) : i;
+    console.log(`  lengths ${a.length} / ${b.length}; first difference at [${at}]`);
+    console.log(`  expected ${JSON.stringify(a[at])?.slice(0, 300)}\n  got      ${JSON.stringify(b[at])?.slice(0, 300)}`);
+  } else console.log(`  expected ${ja.slice(0, 300)}\n  got      ${jb.slice(0, 300)}`);
 }
 
 /** deep equality ignoring object key order; typed arrays compare as arrays */
@@ -222,6 +228,7 @@ async function checkDir(dir) {
   const onDisk = readdirSync(dir).filter((f) => f.endsWith(".mcap"));
   eqJson([...listed].sort(), onDisk.sort(), "manifest lists exactly the .mcap files");
   for (const fx of manifest.fixtures) {
+    const [p0, f0] = [passed, failed];
     const bytes = new Uint8Array(readFileSync(join(dir, fx.file)));
     ok(bytes.length === fx.size && sha256(bytes) === fx.sha256, `${fx.file}: size and sha256`);
     ok(fx.message_count === fx.messages.length, `${fx.file}: message_count = messages listed`);
@@ -230,6 +237,8 @@ async function checkDir(dir) {
     const read = runReader(join(dir, fx.file));
     if (fx.damaged) await checkDamaged(fx, bytes, read);
     else checkUndamaged(fx, bytes, read);
+    const extra = fx.damaged ? `recoverable ${fx.recoverable_message_count}/${fx.original_message_count}` : `${fx.message_count} messages${fx.decoded ? `, ${fx.decoded.length} decoded` : ""}`;
+    console.log(`${failed === f0 ? "ok  " : "FAIL"} ${fx.file.padEnd(27)} ${String(passed - p0).padStart(3)} checks passed, ${failed - f0} failed (${extra})`);
   }
   return manifest;
 }
@@ -246,7 +255,9 @@ if (!dir) {
   eqJson(files, readdirSync(b).sort(), "both runs wrote the same files");
   let same = 0;
   for (const f of files) if (Buffer.compare(readFileSync(join(a, f)), readFileSync(join(b, f))) === 0) same++;
-  ok(same === files.length, `two generator runs byte-identical (${same}/${files.length} files)`);
+  if (ok(same === files.length, `two generator runs byte-identical (${same}/${files.length} files)`)) {
+    console.log(`ok   two generator runs wrote byte-identical files (${files.length} files)`);
+  }
   dir = a;
 }
 try {
