@@ -29,6 +29,12 @@ PACKAGES=(
   procps
 )
 
+# The MCAP tests compare against an independent implementation (npm @mcap/core): Node.js and npm for the tests.
+if [ "$build_tests" = 1 ]; then
+  command -v node >/dev/null 2>&1 || PACKAGES+=(nodejs)
+  command -v npm >/dev/null 2>&1 || PACKAGES+=(npm)
+fi
+
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -45,6 +51,20 @@ if [ "${#missing[@]}" -gt 0 ]; then
   echo "[setup] installed (log: $log)"
 else
   echo "[setup] all ${#PACKAGES[@]} Debian packages present"
+fi
+
+if [ "$build_tests" = 1 ]; then
+  # Pinned by test/mcap/js/package-lock.json; reinstalled only when the lock file changed.
+  js="$here/test/mcap/js"
+  if ! cmp -s "$js/package-lock.json" "$js/node_modules/.uni_nav_lock" 2>/dev/null; then
+    echo "[setup] npm ci in test/mcap/js (@mcap/core and friends, versions pinned by package-lock.json)"
+    if ! (cd "$js" && npm ci --no-audit --no-fund --loglevel=error >/tmp/uni_nav_npm.log 2>&1); then
+      tail -30 /tmp/uni_nav_npm.log >&2
+      echo "[setup] npm ci failed; full log: /tmp/uni_nav_npm.log" >&2
+      exit 1
+    fi
+    cp "$js/package-lock.json" "$js/node_modules/.uni_nav_lock"
+  fi
 fi
 
 [ "$do_build" = 1 ] || exit 0

@@ -1,7 +1,5 @@
 #include "uni_nav/mcap/decode.h"
 
-#include <algorithm>
-#include <cctype>
 #include <exception>
 
 namespace uni_nav {
@@ -14,11 +12,6 @@ namespace {
 std::string describeSchema(const Schema* schema) {
   if (schema == nullptr) return "no schema";
   return "schema '" + schema->name + "' (id " + std::to_string(schema->id) + ", encoding '" + schema->encoding + "')";
-}
-
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
 }
 
 Status makeDecoderUnchecked(const Schema* schema, const Channel& channel, std::unique_ptr<MessageDecoder>* out) {
@@ -38,8 +31,7 @@ Status makeDecoderUnchecked(const Schema* schema, const Channel& channel, std::u
   }
   if (encoding == "json") {
     if (schema != nullptr && schema_encoding != "jsonschema" && !schema_encoding.empty()) return unsupported();
-    return makeJsonDecoder(channel.topic, schema != nullptr && schema_encoding == "jsonschema" ? schema : nullptr,
-                           out);
+    return makeJsonDecoder(channel.topic, schema != nullptr && schema_encoding == "jsonschema" ? schema : nullptr, out);
   }
   if (encoding == "ros1") {
     if (schema == nullptr || schema_encoding != "ros1msg") return unsupported();
@@ -49,10 +41,10 @@ Status makeDecoderUnchecked(const Schema* schema, const Channel& channel, std::u
     if (!s) return s;
     // The ROS 1 profile's md5sum, when the writer recorded one, must match the definition the data is decoded with.
     auto md5 = channel.metadata.find("md5sum");
-    if (md5 != channel.metadata.end() && md5->second != "*" && lower(md5->second) != ros1->md5()) {
-      return Status(StatusCode::kInvalidRecord,
-                    where + ": " + schema->name + ": channel metadata md5sum " + md5->second +
-                        " differs from the md5 " + ros1->md5() + " computed from the schema's definition text");
+    if (md5 != channel.metadata.end() && !ros1->matchesMd5(md5->second)) {
+      return Status(StatusCode::kInvalidRecord, where + ": " + schema->name + ": channel metadata md5sum " +
+                                                    md5->second + " differs from the md5 " + ros1->md5() +
+                                                    " computed from the schema's definition text");
     }
     *out = std::move(ros1);
     return Status::ok();

@@ -1,9 +1,8 @@
 // json decoding: nlohmann parse -> Value, with "contentEncoding": "base64" strings of the JSON Schema turned into
 // bytes.
-#include <nlohmann/json.hpp>
-
 #include <exception>
 #include <limits>
+#include <nlohmann/json.hpp>
 
 #include "uni_nav/mcap/decode.h"
 
@@ -14,8 +13,8 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-constexpr int kMaxDepth = 256;       // nesting of the message; deeper is refused (the conversion recurses)
-constexpr int kMaxSchemaHops = 16;   // $ref chains and allOf/anyOf/oneOf nesting followed per value
+constexpr int kMaxDepth = 256;      // nesting of the message; deeper is refused (the conversion recurses)
+constexpr int kMaxSchemaHops = 16;  // $ref chains and allOf/anyOf/oneOf nesting followed per value
 
 /// Where a value sits in the message, rendered only for error messages: "images[1].data".
 struct PathFrame {
@@ -188,7 +187,7 @@ class JsonDecoder final : public MessageDecoder {
       case Json::value_t::number_unsigned: {
         const uint64_t u = j.get<uint64_t>();
         *out = u <= static_cast<uint64_t>(std::numeric_limits<int64_t>::max()) ? Value::int64(static_cast<int64_t>(u))
-                                                                                : Value::uint64(u);
+                                                                               : Value::uint64(u);
         return Status::ok();
       }
       case Json::value_t::number_float:
@@ -267,9 +266,8 @@ Status makeJsonDecoder(const std::string& topic, const Schema* schema, std::uniq
       try {
         parsed = Json::parse(schema->data.begin(), schema->data.end());
       } catch (const Json::parse_error& e) {
-        return Status(StatusCode::kInvalidRecord,
-                      where + ": schema data does not parse as JSON at byte " + std::to_string(e.byte) + ": " +
-                          e.what());
+        return Status(StatusCode::kInvalidRecord, where + ": schema data does not parse as JSON at byte " +
+                                                      std::to_string(e.byte) + ": " + e.what());
       }
       if (!parsed.is_object() && !parsed.is_boolean()) {
         return Status(StatusCode::kInvalidRecord,

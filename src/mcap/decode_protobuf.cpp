@@ -180,7 +180,8 @@ void repairDependencies(FileSet* set) {
       auto remap = [&](pb::RepeatedField<int32_t>* indices) {
         pb::RepeatedField<int32_t> out;
         for (int32_t idx : *indices) {
-          if (idx >= 0 && static_cast<size_t>(idx) < old_to_new.size() && old_to_new[idx] >= 0) out.Add(old_to_new[idx]);
+          if (idx >= 0 && static_cast<size_t>(idx) < old_to_new.size() && old_to_new[idx] >= 0)
+            out.Add(old_to_new[idx]);
         }
         *indices = out;
       };
@@ -198,8 +199,10 @@ void repairDependencies(FileSet* set) {
       if (full.rfind("google.protobuf.", 0) != 0) continue;
       const pb::DescriptorPool* generated = pb::DescriptorPool::generated_pool();
       const pb::FileDescriptor* f = nullptr;
-      if (const pb::Descriptor* d = generated->FindMessageTypeByName(full)) f = d->file();
-      else if (const pb::EnumDescriptor* e = generated->FindEnumTypeByName(full)) f = e->file();
+      if (const pb::Descriptor* d = generated->FindMessageTypeByName(full))
+        f = d->file();
+      else if (const pb::EnumDescriptor* e = generated->FindEnumTypeByName(full))
+        f = e->file();
       if (f != nullptr) set->addBuiltin(f->name());
     }
   }
@@ -262,13 +265,20 @@ void buildAll(FileSet* set, pb::DescriptorPool* pool, std::string* errors) {
 Value scalarToValue(const pb::Message& m, const pb::Reflection* r, const pb::FieldDescriptor* f) {
   using FD = pb::FieldDescriptor;
   switch (f->cpp_type()) {
-    case FD::CPPTYPE_INT32: return Value::int64(r->GetInt32(m, f));
-    case FD::CPPTYPE_INT64: return Value::int64(r->GetInt64(m, f));
-    case FD::CPPTYPE_UINT32: return Value::uint64(r->GetUInt32(m, f));
-    case FD::CPPTYPE_UINT64: return Value::uint64(r->GetUInt64(m, f));
-    case FD::CPPTYPE_FLOAT: return Value::real(r->GetFloat(m, f));
-    case FD::CPPTYPE_DOUBLE: return Value::real(r->GetDouble(m, f));
-    case FD::CPPTYPE_BOOL: return Value::boolean(r->GetBool(m, f));
+    case FD::CPPTYPE_INT32:
+      return Value::int64(r->GetInt32(m, f));
+    case FD::CPPTYPE_INT64:
+      return Value::int64(r->GetInt64(m, f));
+    case FD::CPPTYPE_UINT32:
+      return Value::uint64(r->GetUInt32(m, f));
+    case FD::CPPTYPE_UINT64:
+      return Value::uint64(r->GetUInt64(m, f));
+    case FD::CPPTYPE_FLOAT:
+      return Value::real(r->GetFloat(m, f));
+    case FD::CPPTYPE_DOUBLE:
+      return Value::real(r->GetDouble(m, f));
+    case FD::CPPTYPE_BOOL:
+      return Value::boolean(r->GetBool(m, f));
     case FD::CPPTYPE_ENUM: {
       const int number = r->GetEnumValue(m, f);
       const pb::EnumValueDescriptor* v = f->enum_type()->FindValueByNumber(number);
@@ -279,7 +289,8 @@ Value scalarToValue(const pb::Message& m, const pb::Reflection* r, const pb::Fie
       if (f->type() == FD::TYPE_BYTES) return Value::bytes(ByteArray(s.begin(), s.end()));
       return Value::string(std::move(s));
     }
-    case FD::CPPTYPE_MESSAGE: break;
+    case FD::CPPTYPE_MESSAGE:
+      break;
   }
   return Value();
 }
@@ -290,13 +301,20 @@ Value messageToValue(const pb::Message& m);
 Value repeatedElementToValue(const pb::Message& m, const pb::Reflection* r, const pb::FieldDescriptor* f, int j) {
   using FD = pb::FieldDescriptor;
   switch (f->cpp_type()) {
-    case FD::CPPTYPE_INT32: return Value::int64(r->GetRepeatedInt32(m, f, j));
-    case FD::CPPTYPE_INT64: return Value::int64(r->GetRepeatedInt64(m, f, j));
-    case FD::CPPTYPE_UINT32: return Value::uint64(r->GetRepeatedUInt32(m, f, j));
-    case FD::CPPTYPE_UINT64: return Value::uint64(r->GetRepeatedUInt64(m, f, j));
-    case FD::CPPTYPE_FLOAT: return Value::real(r->GetRepeatedFloat(m, f, j));
-    case FD::CPPTYPE_DOUBLE: return Value::real(r->GetRepeatedDouble(m, f, j));
-    case FD::CPPTYPE_BOOL: return Value::boolean(r->GetRepeatedBool(m, f, j));
+    case FD::CPPTYPE_INT32:
+      return Value::int64(r->GetRepeatedInt32(m, f, j));
+    case FD::CPPTYPE_INT64:
+      return Value::int64(r->GetRepeatedInt64(m, f, j));
+    case FD::CPPTYPE_UINT32:
+      return Value::uint64(r->GetRepeatedUInt32(m, f, j));
+    case FD::CPPTYPE_UINT64:
+      return Value::uint64(r->GetRepeatedUInt64(m, f, j));
+    case FD::CPPTYPE_FLOAT:
+      return Value::real(r->GetRepeatedFloat(m, f, j));
+    case FD::CPPTYPE_DOUBLE:
+      return Value::real(r->GetRepeatedDouble(m, f, j));
+    case FD::CPPTYPE_BOOL:
+      return Value::boolean(r->GetRepeatedBool(m, f, j));
     case FD::CPPTYPE_ENUM: {
       const int number = r->GetRepeatedEnumValue(m, f, j);
       const pb::EnumValueDescriptor* v = f->enum_type()->FindValueByNumber(number);
@@ -307,7 +325,8 @@ Value repeatedElementToValue(const pb::Message& m, const pb::Reflection* r, cons
       if (f->type() == FD::TYPE_BYTES) return Value::bytes(ByteArray(s.begin(), s.end()));
       return Value::string(std::move(s));
     }
-    case FD::CPPTYPE_MESSAGE: return messageToValue(r->GetRepeatedMessage(m, f, j));
+    case FD::CPPTYPE_MESSAGE:
+      return messageToValue(r->GetRepeatedMessage(m, f, j));
   }
   return Value();
 }
@@ -580,9 +599,9 @@ Status makeProtobufDecoder(const std::string& topic, const Schema& schema, std::
     if (pool->FindMessageTypeByName(type_name) == nullptr) {
       std::string files;
       for (size_t i = 0; i < set.size(); ++i) files += (i == 0 ? "" : ", ") + set.file(i).name();
-      return Status(StatusCode::kInvalidRecord,
-                    where + ": message type '" + type_name + "' is not defined by the FileDescriptorSet (files: " +
-                        files + ")" + (build_errors.empty() ? "" : "; build errors: " + build_errors));
+      return Status(StatusCode::kInvalidRecord, where + ": message type '" + type_name +
+                                                    "' is not defined by the FileDescriptorSet (files: " + files + ")" +
+                                                    (build_errors.empty() ? "" : "; build errors: " + build_errors));
     }
     auto decoder = std::make_unique<ProtobufDecoder>(topic, type_name, std::move(pool));
     Status s = decoder->init();

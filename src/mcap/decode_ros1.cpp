@@ -84,8 +84,23 @@ std::string md5Hex(const std::string& text) {
 // ---------------------------------------------------------------------------------------------------------------
 // Definitions
 
-enum class Prim { kBool, kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kInt64, kUint64, kFloat32, kFloat64,
-                  kString, kTime, kDuration, kMessage };
+enum class Prim {
+  kBool,
+  kInt8,
+  kUint8,
+  kInt16,
+  kUint16,
+  kInt32,
+  kUint32,
+  kInt64,
+  kUint64,
+  kFloat32,
+  kFloat64,
+  kString,
+  kTime,
+  kDuration,
+  kMessage
+};
 
 struct Builtin {
   const char* name;
@@ -94,11 +109,11 @@ struct Builtin {
 };
 
 constexpr Builtin kBuiltins[] = {
-    {"bool", Prim::kBool, 1},       {"int8", Prim::kInt8, 1},         {"uint8", Prim::kUint8, 1},
-    {"byte", Prim::kInt8, 1},       {"char", Prim::kUint8, 1},        {"int16", Prim::kInt16, 2},
-    {"uint16", Prim::kUint16, 2},   {"int32", Prim::kInt32, 4},       {"uint32", Prim::kUint32, 4},
-    {"int64", Prim::kInt64, 8},     {"uint64", Prim::kUint64, 8},     {"float32", Prim::kFloat32, 4},
-    {"float64", Prim::kFloat64, 8}, {"string", Prim::kString, 4},     {"time", Prim::kTime, 8},
+    {"bool", Prim::kBool, 1},         {"int8", Prim::kInt8, 1},     {"uint8", Prim::kUint8, 1},
+    {"byte", Prim::kInt8, 1},         {"char", Prim::kUint8, 1},    {"int16", Prim::kInt16, 2},
+    {"uint16", Prim::kUint16, 2},     {"int32", Prim::kInt32, 4},   {"uint32", Prim::kUint32, 4},
+    {"int64", Prim::kInt64, 8},       {"uint64", Prim::kUint64, 8}, {"float32", Prim::kFloat32, 4},
+    {"float64", Prim::kFloat64, 8},   {"string", Prim::kString, 4}, {"time", Prim::kTime, 8},
     {"duration", Prim::kDuration, 8},
 };
 
@@ -128,7 +143,7 @@ struct FieldDef {
   std::string msg_type;  // resolved full name, for kMessage
   size_t msg_index = 0;
   ArrayKind array = ArrayKind::kNone;
-  uint32_t length = 0;  // for kFixed
+  uint32_t length = 0;    // for kFixed
   bool as_bytes = false;  // uint8[] / char[]
 };
 
@@ -143,7 +158,18 @@ struct TypeDef {
   std::vector<FieldDef> fields;
   uint64_t min_size = 0;  // wire bytes of the smallest instance (saturating)
   std::string md5;
+  std::string md5_aliased;  // with byte / char written int8 / uint8, as @foxglove/rosmsg 5 computes it
 };
+
+/// "byte[4]" -> "int8[4]", "char" -> "uint8"; other types unchanged.
+std::string unaliased(const std::string& type_text) {
+  const size_t bracket = type_text.find('[');
+  const std::string base = type_text.substr(0, bracket);
+  const std::string suffix = bracket == std::string::npos ? std::string() : type_text.substr(bracket);
+  if (base == "byte") return "int8" + suffix;
+  if (base == "char") return "uint8" + suffix;
+  return type_text;
+}
 
 uint64_t satAdd(uint64_t a, uint64_t b) { return a > UINT64_MAX - b ? UINT64_MAX : a + b; }
 uint64_t satMul(uint64_t a, uint64_t b) { return b != 0 && a > UINT64_MAX / b ? UINT64_MAX : a * b; }
@@ -169,7 +195,8 @@ std::vector<std::string> splitWhitespace(const std::string& s) {
 
 bool isIdentifier(const std::string& s) {
   if (s.empty() || !std::isalpha(static_cast<unsigned char>(s[0]))) return false;
-  return std::all_of(s.begin(), s.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+  return std::all_of(s.begin(), s.end(),
+                     [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
 }
 
 /// "pkg/Type" or "Type" with identifier parts.
@@ -222,9 +249,9 @@ class Definitions {
       if (expect_msg) {
         if (t.empty()) continue;
         if (t.rfind("MSG:", 0) != 0) {
-          return Status(StatusCode::kInvalidRecord,
-                        type_name + ": line " + std::to_string(line_no) +
-                            ": expected 'MSG: pkg/Type' after a separator line, got '" + t + "'");
+          return Status(StatusCode::kInvalidRecord, type_name + ": line " + std::to_string(line_no) +
+                                                        ": expected 'MSG: pkg/Type' after a separator line, got '" + t +
+                                                        "'");
         }
         const std::string name = trim(t.substr(4));
         if (!isTypeName(name)) {
@@ -246,8 +273,8 @@ class Definitions {
         Status st = parseLine(line.second, &def);
         if (!st) {
           return Status(StatusCode::kInvalidRecord, type_name + ": line " + std::to_string(line.first) +
-                                                        (s.name == type_name ? "" : " (in " + s.name + ")") +
-                                                        ": " + st.message);
+                                                        (s.name == type_name ? "" : " (in " + s.name + ")") + ": " +
+                                                        st.message);
         }
       }
       index_[s.name] = types_.size();
@@ -287,7 +314,8 @@ class Definitions {
     if (bracket != std::string::npos) {
       const std::string suffix = field.type_text.substr(bracket);
       if (suffix.size() < 2 || suffix.back() != ']') {
-        return Status(StatusCode::kInvalidRecord, "field '" + field.name + "': bad array type '" + field.type_text + "'");
+        return Status(StatusCode::kInvalidRecord,
+                      "field '" + field.name + "': bad array type '" + field.type_text + "'");
       }
       const std::string digits = suffix.substr(1, suffix.size() - 2);
       if (digits.empty()) {
@@ -391,8 +419,8 @@ class Definitions {
     }
     FieldDef& field = types_[type_index].fields[field_index];  // types_ may have grown
     if (it == index_.end()) {
-      return Status(StatusCode::kInvalidRecord, types_[type_index].full_name + ": field '" + field.name +
-                                                    "': type '" + full + "' is not defined in the definition text");
+      return Status(StatusCode::kInvalidRecord, types_[type_index].full_name + ": field '" + field.name + "': type '" +
+                                                    full + "' is not defined in the definition text");
     }
     field.msg_type = full;
     field.msg_index = it->second;
@@ -403,15 +431,19 @@ class Definitions {
   Status finish(size_t i, std::vector<int>* state, int depth) {
     if ((*state)[i] == 2) return Status::ok();
     if ((*state)[i] == 1) {
-      return Status(StatusCode::kInvalidRecord, "type " + types_[i].full_name + " contains itself (recursive types "
-                                                                                "cannot be serialised)");
+      return Status(StatusCode::kInvalidRecord, "type " + types_[i].full_name +
+                                                    " contains itself (recursive types "
+                                                    "cannot be serialised)");
     }
     if (depth > kMaxNesting) {
       return Status(StatusCode::kInvalidRecord, "types nest deeper than " + std::to_string(kMaxNesting));
     }
     (*state)[i] = 1;
-    std::string text;
-    for (const ConstantDef& c : types_[i].constants) text += c.type + " " + c.name + "=" + c.value_text + "\n";
+    std::string text, aliased;
+    for (const ConstantDef& c : types_[i].constants) {
+      text += c.type + " " + c.name + "=" + c.value_text + "\n";
+      aliased += unaliased(c.type) + " " + c.name + "=" + c.value_text + "\n";
+    }
     uint64_t min_size = 0;
     for (size_t f = 0; f < types_[i].fields.size(); ++f) {
       const FieldDef& field = types_[i].fields[f];
@@ -420,18 +452,28 @@ class Definitions {
         Status st = finish(field.msg_index, state, depth + 1);
         if (!st) return st;
         text += types_[field.msg_index].md5 + " " + field.name + "\n";
+        aliased += types_[field.msg_index].md5_aliased + " " + field.name + "\n";
         element = types_[field.msg_index].min_size;
       } else {
         text += field.type_text + " " + field.name + "\n";
+        aliased += unaliased(field.type_text) + " " + field.name + "\n";
       }
       switch (field.array) {
-        case ArrayKind::kNone: min_size = satAdd(min_size, element); break;
-        case ArrayKind::kFixed: min_size = satAdd(min_size, satMul(element, field.length)); break;
-        case ArrayKind::kVariable: min_size = satAdd(min_size, 4); break;
+        case ArrayKind::kNone:
+          min_size = satAdd(min_size, element);
+          break;
+        case ArrayKind::kFixed:
+          min_size = satAdd(min_size, satMul(element, field.length));
+          break;
+        case ArrayKind::kVariable:
+          min_size = satAdd(min_size, 4);
+          break;
       }
     }
     if (!text.empty()) text.pop_back();  // no trailing newline
+    if (!aliased.empty()) aliased.pop_back();
     types_[i].md5 = md5Hex(text);
+    types_[i].md5_aliased = aliased == text ? types_[i].md5 : md5Hex(aliased);
     types_[i].min_size = min_size;
     (*state)[i] = 2;
     return Status::ok();
@@ -459,7 +501,7 @@ class WireReader {
   bool need(size_t n, const char* what, DecodeError* err) const {
     if (left() >= n) return true;
     err->offset = pos_;
-    err->what = std::string(what) + ": needs " + std::to_string(n) + " bytes, " + std::to_string(left()) + " left";
+    err->what = std::string(what) + " needs " + std::to_string(n) + " bytes, " + std::to_string(left()) + " left";
     return false;
   }
   uint64_t readUnsigned(size_t n) {  // caller checked need(n)
@@ -485,18 +527,72 @@ T asSigned(uint64_t v) {
   return static_cast<T>(v);  // two's complement narrowing (well defined since C++20, and what g++ does)
 }
 
-bool readPrimitive(Prim prim, size_t size, WireReader* r, Value* out, DecodeError* err) {
-  if (!r->need(size, prim == Prim::kString ? "string length" : "value", err)) return false;
+const char* primName(Prim prim) {
   switch (prim) {
-    case Prim::kBool: *out = Value::boolean(r->readUnsigned(1) != 0); return true;
-    case Prim::kInt8: *out = Value::int64(asSigned<int8_t>(r->readUnsigned(1))); return true;
-    case Prim::kUint8: *out = Value::uint64(r->readUnsigned(1)); return true;
-    case Prim::kInt16: *out = Value::int64(asSigned<int16_t>(r->readUnsigned(2))); return true;
-    case Prim::kUint16: *out = Value::uint64(r->readUnsigned(2)); return true;
-    case Prim::kInt32: *out = Value::int64(asSigned<int32_t>(r->readUnsigned(4))); return true;
-    case Prim::kUint32: *out = Value::uint64(r->readUnsigned(4)); return true;
-    case Prim::kInt64: *out = Value::int64(asSigned<int64_t>(r->readUnsigned(8))); return true;
-    case Prim::kUint64: *out = Value::uint64(r->readUnsigned(8)); return true;
+    case Prim::kBool:
+      return "bool";
+    case Prim::kInt8:
+      return "int8";
+    case Prim::kUint8:
+      return "uint8";
+    case Prim::kInt16:
+      return "int16";
+    case Prim::kUint16:
+      return "uint16";
+    case Prim::kInt32:
+      return "int32";
+    case Prim::kUint32:
+      return "uint32";
+    case Prim::kInt64:
+      return "int64";
+    case Prim::kUint64:
+      return "uint64";
+    case Prim::kFloat32:
+      return "float32";
+    case Prim::kFloat64:
+      return "float64";
+    case Prim::kString:
+      return "string length";
+    case Prim::kTime:
+      return "time";
+    case Prim::kDuration:
+      return "duration";
+    case Prim::kMessage:
+      break;
+  }
+  return "message";
+}
+
+bool readPrimitive(Prim prim, size_t size, WireReader* r, Value* out, DecodeError* err) {
+  if (!r->need(size, primName(prim), err)) return false;
+  switch (prim) {
+    case Prim::kBool:
+      *out = Value::boolean(r->readUnsigned(1) != 0);
+      return true;
+    case Prim::kInt8:
+      *out = Value::int64(asSigned<int8_t>(r->readUnsigned(1)));
+      return true;
+    case Prim::kUint8:
+      *out = Value::uint64(r->readUnsigned(1));
+      return true;
+    case Prim::kInt16:
+      *out = Value::int64(asSigned<int16_t>(r->readUnsigned(2)));
+      return true;
+    case Prim::kUint16:
+      *out = Value::uint64(r->readUnsigned(2));
+      return true;
+    case Prim::kInt32:
+      *out = Value::int64(asSigned<int32_t>(r->readUnsigned(4)));
+      return true;
+    case Prim::kUint32:
+      *out = Value::uint64(r->readUnsigned(4));
+      return true;
+    case Prim::kInt64:
+      *out = Value::int64(asSigned<int64_t>(r->readUnsigned(8)));
+      return true;
+    case Prim::kUint64:
+      *out = Value::uint64(r->readUnsigned(8));
+      return true;
     case Prim::kFloat32: {
       const auto bits = static_cast<uint32_t>(r->readUnsigned(4));
       float f = 0;
@@ -516,8 +612,7 @@ bool readPrimitive(Prim prim, size_t size, WireReader* r, Value* out, DecodeErro
       const uint64_t n = r->readUnsigned(4);
       if (n > r->left()) {
         err->offset = at;
-        err->what = "string length " + std::to_string(n) + " exceeds the " + std::to_string(r->left()) +
-                    " bytes left";
+        err->what = "string length " + std::to_string(n) + " exceeds the " + std::to_string(r->left()) + " bytes left";
         return false;
       }
       const uint8_t* p = r->take(static_cast<size_t>(n));
@@ -540,7 +635,8 @@ bool readPrimitive(Prim prim, size_t size, WireReader* r, Value* out, DecodeErro
       out->add("nsecs", Value::int64(nsecs));
       return true;
     }
-    case Prim::kMessage: break;
+    case Prim::kMessage:
+      break;
   }
   err->offset = r->pos();
   err->what = "internal: not a primitive";
@@ -651,14 +747,14 @@ Status Ros1Decoder::decode(const uint8_t* data, size_t size, Value* out) const {
     const std::string prefix = "topic '" + impl_->topic + "': " + impl_->type_name + " (ros1): ";
     if (!Ros1Wire(&impl_->defs).readMessage(0, &reader, out, &err)) {
       return Status(StatusCode::kInvalidRecord, prefix + "field '" + renderPath(err.path) + "' at offset " +
-                                                    std::to_string(err.offset) + " of " + std::to_string(size) +
-                                                    ": " + err.what);
+                                                    std::to_string(err.offset) + " of " + std::to_string(size) + ": " +
+                                                    err.what);
     }
     if (reader.left() != 0) {
-      return Status(StatusCode::kInvalidRecord,
-                    prefix + std::to_string(reader.left()) + " bytes left over after the message at offset " +
-                        std::to_string(reader.pos()) + " of " + std::to_string(size) +
-                        " (the definition does not match the data)");
+      return Status(StatusCode::kInvalidRecord, prefix + std::to_string(reader.left()) +
+                                                    " bytes left over after the message at offset " +
+                                                    std::to_string(reader.pos()) + " of " + std::to_string(size) +
+                                                    " (the definition does not match the data)");
     }
     return Status::ok();
   } catch (const std::exception& e) {
@@ -669,6 +765,14 @@ Status Ros1Decoder::decode(const uint8_t* data, size_t size, Value* out) const {
 
 const std::string& Ros1Decoder::typeName() const { return impl_->type_name; }
 const std::string& Ros1Decoder::md5() const { return impl_->defs.main().md5; }
+
+bool Ros1Decoder::matchesMd5(const std::string& md5sum) const {
+  if (md5sum == "*") return true;
+  std::string lower = md5sum;
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return lower == impl_->defs.main().md5 || lower == impl_->defs.main().md5_aliased;
+}
 
 Status ros1Md5(const std::string& type_name, const std::string& definition_text, std::string* md5) {
   try {

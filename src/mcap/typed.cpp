@@ -153,7 +153,8 @@ class Reader {
       return out;
     }
     out.reserve(a->size());
-    for (size_t i = 0; i < a->size(); ++i) out.push_back(number(Node{&(*a)[i], n.path + "[" + std::to_string(i) + "]"}));
+    for (size_t i = 0; i < a->size(); ++i)
+      out.push_back(number(Node{&(*a)[i], n.path + "[" + std::to_string(i) + "]"}));
     return out;
   }
 
@@ -210,10 +211,9 @@ Status guarded(const char* type, F&& f) {
 
 uint32_t bytesPerPixel(const std::string& encoding) {
   static const std::pair<const char*, uint32_t> kTable[] = {
-      {"mono8", 1},  {"8UC1", 1},  {"8UC2", 2},  {"mono16", 2}, {"16UC1", 2}, {"16SC1", 2},
-      {"yuv422", 2}, {"uyvy", 2},  {"yuyv", 2},  {"rgb8", 3},   {"bgr8", 3},  {"8UC3", 3},
-      {"rgba8", 4},  {"bgra8", 4}, {"8UC4", 4},  {"32FC1", 4},  {"32SC1", 4}, {"16UC3", 6},
-      {"64FC1", 8},
+      {"mono8", 1}, {"8UC1", 1},  {"8UC2", 2},  {"mono16", 2}, {"16UC1", 2}, {"16SC1", 2}, {"yuv422", 2},
+      {"uyvy", 2},  {"yuyv", 2},  {"rgb8", 3},  {"bgr8", 3},   {"8UC3", 3},  {"rgba8", 4}, {"bgra8", 4},
+      {"8UC4", 4},  {"32FC1", 4}, {"32SC1", 4}, {"16UC3", 6},  {"64FC1", 8},
   };
   for (const auto& e : kTable) {
     if (encoding == e.first) return e.second;
@@ -252,9 +252,9 @@ Status fromValue(const Value& value, RawImage* out) {
     if (!r.ok()) return r.status();
     const uint64_t needed = uint64_t{out->step} * out->height;
     if (out->data.size() < needed) {
-      r.fail("data", "has " + std::to_string(out->data.size()) + " bytes, fewer than step * height = " +
-                         std::to_string(out->step) + " * " + std::to_string(out->height) + " = " +
-                         std::to_string(needed));
+      r.fail("data", "has " + std::to_string(out->data.size()) +
+                         " bytes, fewer than step * height = " + std::to_string(out->step) + " * " +
+                         std::to_string(out->height) + " = " + std::to_string(needed));
     }
     const uint32_t bpp = bytesPerPixel(out->encoding);
     if (bpp != 0 && uint64_t{out->step} < uint64_t{out->width} * bpp) {

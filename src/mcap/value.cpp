@@ -118,9 +118,7 @@ const Value* Value::get(const std::string& field) const {
   return nullptr;
 }
 
-Value* Value::get(const std::string& field) {
-  return const_cast<Value*>(static_cast<const Value*>(this)->get(field));
-}
+Value* Value::get(const std::string& field) { return const_cast<Value*>(static_cast<const Value*>(this)->get(field)); }
 
 const Value* Value::find(const std::string& path) const {
   const Value* cur = this;
@@ -176,15 +174,24 @@ Value& Value::push(Value v) {
 
 const char* Value::kindName(Kind kind) {
   switch (kind) {
-    case Kind::kNull: return "null";
-    case Kind::kBool: return "bool";
-    case Kind::kInt: return "int64";
-    case Kind::kUint: return "uint64";
-    case Kind::kDouble: return "double";
-    case Kind::kString: return "string";
-    case Kind::kBytes: return "bytes";
-    case Kind::kArray: return "array";
-    case Kind::kObject: return "object";
+    case Kind::kNull:
+      return "null";
+    case Kind::kBool:
+      return "bool";
+    case Kind::kInt:
+      return "int64";
+    case Kind::kUint:
+      return "uint64";
+    case Kind::kDouble:
+      return "double";
+    case Kind::kString:
+      return "string";
+    case Kind::kBytes:
+      return "bytes";
+    case Kind::kArray:
+      return "array";
+    case Kind::kObject:
+      return "object";
   }
   return "unknown";
 }

@@ -78,17 +78,18 @@ Status Writer::addChannel(Channel* channel) {
   if (channel->schema_id != 0 && schemas_.count(channel->schema_id) == 0)
     return Status(StatusCode::kInvalidArgument, "channel '" + channel->topic + "' refers to unknown schema " +
                                                     std::to_string(channel->schema_id));
-  if (channel->id == 0) {
-    uint16_t id = 1;
-    while (channels_.count(id)) ++id;
-    channel->id = id;
-  }
   if (channels_.count(channel->id))
     return Status(StatusCode::kInvalidArgument, "channel id " + std::to_string(channel->id) + " already used");
   channels_.emplace(channel->id, *channel);
   scratch_.clear();
   RecordBuilder(&scratch_).channel(*channel);
   return writeTopLevel(scratch_);
+}
+
+uint16_t Writer::unusedChannelId() const {
+  uint16_t id = 0;
+  while (channels_.count(id) && id < 0xFFFF) ++id;
+  return id;
 }
 
 Status Writer::write(const Message& m) {

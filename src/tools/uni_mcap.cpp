@@ -112,7 +112,8 @@ bool parseTime(const std::string& s, Timestamp* t) {
 std::string formatTime(Timestamp t) {
   char buf[96];
   const time_t secs = static_cast<time_t>(t / 1000000000ull);
-  std::snprintf(buf, sizeof(buf), "%" PRIu64 ".%09" PRIu64, t / 1000000000ull, t % 1000000000ull);
+  std::snprintf(buf, sizeof(buf), "%" PRIu64 ".%09" PRIu64, static_cast<uint64_t>(t / 1000000000ull),
+                static_cast<uint64_t>(t % 1000000000ull));
   std::string out = buf;
   // Timestamps after 2000 look like wall time; earlier ones are usually boot time.
   if (t / 1000000000ull > 946684800ull) {

@@ -60,7 +60,7 @@ int generate(const std::string& path, double mb, const std::string& compression,
   auto channel = [&](const char* topic, const char* schema_name) {
     Schema sc{0, schema_name, "jsonschema", {'{', '}'}};
     (void)w.addSchema(&sc);
-    Channel c{0, sc.id, topic, "json", {}};
+    Channel c{w.unusedChannelId(), sc.id, topic, "json", {}};
     (void)w.addChannel(&c);
     return c.id;
   };

@@ -27,8 +27,8 @@ std::vector<uint8_t> makeFile(const WriterOptions& o, int n, std::vector<Written
   EXPECT_TRUE(w.open(&sink, o).isOk());
   Schema schema{0, "test.Thing", "jsonschema", {'{', '}'}};
   EXPECT_TRUE(w.addSchema(&schema).isOk());
-  std::vector<Channel> channels = {{0, schema.id, "/a", "json", {}}, {0, schema.id, "/b", "json", {{"k", "v"}}},
-                                   {0, 0, "/c", "json", {}}};
+  std::vector<Channel> channels = {{0, schema.id, "/a", "json", {}}, {1, schema.id, "/b", "json", {{"k", "v"}}},
+                                   {7, 0, "/c", "json", {}}};
   for (auto& c : channels) EXPECT_TRUE(w.addChannel(&c).isOk());
   std::mt19937_64 rng(seed);
   for (int i = 0; i < n; ++i) {
@@ -244,8 +244,10 @@ TEST(Writer, UnclosedFileNeverAppearsUnderItsFinalName) {
   {
     Writer w;
     ASSERT_TRUE(w.open(path, WriterOptions{}).isOk());
-    Channel c{0, 0, "/x", "json", {}};
+    Channel c{w.unusedChannelId(), 0, "/x", "json", {}};
     ASSERT_TRUE(w.addChannel(&c).isOk());
+    Channel dup{c.id, 0, "/y", "json", {}};
+    EXPECT_FALSE(w.addChannel(&dup).isOk());
     uint8_t d[3] = {1, 2, 3};
     ASSERT_TRUE(w.write(Message{c.id, 0, 1, 1, d, 3}).isOk());
   }  // destroyed without close()

@@ -38,8 +38,8 @@ class MessageDecoder {
 ///   kUnsupported:   an encoding / schema-encoding combination not in the table above (message names the topic,
 ///                   both encodings and the schema).
 ///   kInvalidRecord: the schema does not parse (bad FileDescriptorSet, unknown type, bad JSON Schema, bad .msg
-///                   text), or a ros1 channel's metadata "md5sum" differs from the md5 computed from the definition
-///                   ("*" matches anything).
+///                   text), or a ros1 channel's metadata "md5sum" does not match the md5 computed from the
+///                   definition (Ros1Decoder::matchesMd5; "*" matches anything).
 Status makeDecoder(const Schema* schema, const Channel& channel, std::unique_ptr<MessageDecoder>* out);
 
 // --- Per-encoding factories (what makeDecoder calls); `topic` only names the channel in messages. --------------------
@@ -96,6 +96,10 @@ class Ros1Decoder : public MessageDecoder {
   const std::string& typeName() const override;
   /// The ROS 1 md5sum of the type (32 lowercase hex digits), computed from the definition as genmsg does.
   const std::string& md5() const;
+  /// True when a recorded md5sum (channel metadata) fits the definition: "*", md5() (case-insensitive), or the md5
+  /// with the deprecated byte / char spelled int8 / uint8, which is what @foxglove/rosmsg 5 md5() computes (genmsg
+  /// keeps them as written: std_msgs/Byte is ad736a2e8818154c487bb80fe42ce43b, not the md5 of "int8 data").
+  bool matchesMd5(const std::string& md5sum) const;
 
   struct Impl;
 

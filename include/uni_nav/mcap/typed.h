@@ -104,9 +104,9 @@ struct FrameTransform {
 struct LocationFix {
   Time stamp;
   std::string frame_id;
-  double latitude = 0.0;   ///< degrees
-  double longitude = 0.0;  ///< degrees
-  double altitude = 0.0;   ///< metres
+  double latitude = 0.0;                        ///< degrees
+  double longitude = 0.0;                       ///< degrees
+  double altitude = 0.0;                        ///< metres
   std::array<double, 9> position_covariance{};  ///< m^2, ENU, row-major
   /// 0 unknown, 1 approximated, 2 diagonal known, 3 known. Read from a number or from the protobuf enum's name
   /// ("UNKNOWN", "APPROXIMATED", "DIAGONAL_KNOWN", "KNOWN", optionally prefixed "COVARIANCE_TYPE_").

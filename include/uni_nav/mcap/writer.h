@@ -46,8 +46,10 @@ class Writer {
 
   /// Registers a schema; assigns schema.id when it is 0. The record is written before the messages that use it.
   Status addSchema(Schema* schema);
-  /// Registers a channel; assigns channel.id when it is 0 (ids may also be chosen by the caller).
+  /// Registers a channel under channel.id (0 is a valid channel id); see unusedChannelId().
   Status addChannel(Channel* channel);
+  /// The smallest channel id not registered yet (for callers that do not choose ids).
+  uint16_t unusedChannelId() const;
   Status write(const Message& message);
   Status writeAttachment(const Attachment& attachment);  ///< computes the CRC when crcs is on
   Status writeMetadata(const Metadata& metadata);

@@ -233,6 +233,12 @@ async function checkDir(dir) {
     ok(bytes.length === fx.size && sha256(bytes) === fx.sha256, `${fx.file}: size and sha256`);
     ok(fx.message_count === fx.messages.length, `${fx.file}: message_count = messages listed`);
     ok(fx.chunk_count === fx.chunk_compressions.length, `${fx.file}: chunk_count = chunk_compressions listed`);
+    ok(fx.chunk_message_counts.length === fx.chunk_count, `${fx.file}: chunk_message_counts listed per chunk`);
+    if (fx.bad_chunk_index === undefined) {
+      ok(fx.chunk_count === 0 || fx.chunk_message_counts.reduce((x, y) => x + y, 0) === fx.message_count, `${fx.file}: chunk_message_counts add up to message_count`);
+    } else {
+      ok(fx.chunk_message_counts[fx.bad_chunk_index] === fx.bad_chunk_message_count, `${fx.file}: bad_chunk_message_count`);
+    }
     if (fx.statistics) ok(fx.statistics.message_count === String(fx.message_count), `${fx.file}: statistics.message_count`);
     const read = runReader(join(dir, fx.file));
     if (fx.damaged) await checkDamaged(fx, bytes, read);
