@@ -9,6 +9,42 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+set(UNI_NAV_MCAP_SOURCES
+  src/mcap/status.cpp
+  src/mcap/io.cpp
+  src/mcap/compression.cpp
+  src/mcap/wire.cpp
+  src/mcap/reader.cpp
+  src/mcap/writer.cpp
+  src/mcap/tools.cpp
+  src/mcap/value.cpp
+  src/mcap/decode.cpp
+  src/mcap/decode_protobuf.cpp
+  src/mcap/decode_json.cpp
+  src/mcap/decode_ros1.cpp
+  src/mcap/typed.cpp)
+
+# libFuzzer build of the MCAP reader and decoders only (clang): scripts/fuzz_mcap.sh.
+option(UNI_NAV_FUZZ "build only the MCAP libFuzzer target (needs clang)" OFF)
+if(UNI_NAV_FUZZ)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+  pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+  find_package(ZLIB REQUIRED)
+  find_package(Protobuf REQUIRED)
+  find_package(nlohmann_json 3.11 REQUIRED)
+  add_library(uni_nav_mcap_fuzz STATIC ${UNI_NAV_MCAP_SOURCES})
+  target_include_directories(uni_nav_mcap_fuzz PUBLIC include)
+  target_compile_options(uni_nav_mcap_fuzz PRIVATE -fsanitize=fuzzer-no-link,address,undefined -g -O1)
+  target_link_libraries(uni_nav_mcap_fuzz PUBLIC nlohmann_json::nlohmann_json PkgConfig::ZSTD PkgConfig::LZ4
+                        ZLIB::ZLIB protobuf::libprotobuf)
+  add_executable(mcap_fuzzer test/fuzz/mcap_fuzzer.cpp)
+  target_compile_options(mcap_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+  target_link_options(mcap_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(mcap_fuzzer uni_nav_mcap_fuzz)
+  return()
+endif()
+
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs geometry_msgs sensor_msgs diagnostic_msgs diagnostic_updater tf2 tf2_ros tf2_geometry_msgs
   message_generation)
@@ -40,20 +76,7 @@ add_library(uni_nav_core
 target_include_directories(uni_nav_core PUBLIC include ${EIGEN3_INCLUDE_DIRS})
 
 # --- MCAP library (ROS-free): reader, writer, recovery, message decoding. -----------------------------------------
-add_library(uni_nav_mcap
-  src/mcap/status.cpp
-  src/mcap/io.cpp
-  src/mcap/compression.cpp
-  src/mcap/wire.cpp
-  src/mcap/reader.cpp
-  src/mcap/writer.cpp
-  src/mcap/tools.cpp
-  src/mcap/value.cpp
-  src/mcap/decode.cpp
-  src/mcap/decode_protobuf.cpp
-  src/mcap/decode_json.cpp
-  src/mcap/decode_ros1.cpp
-  src/mcap/typed.cpp)
+add_library(uni_nav_mcap ${UNI_NAV_MCAP_SOURCES})
 target_include_directories(uni_nav_mcap PUBLIC include)
 target_link_libraries(uni_nav_mcap PUBLIC nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB protobuf::libprotobuf)
@@ -106,7 +129,6 @@ if(CATKIN_ENABLE_TESTING)
   option(UNI_NAV_SANITIZER_TESTS "build and run the MCAP tests under ASan/UBSan too" ON)
   set(UNI_NAV_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -O1 -g)
   if(UNI_NAV_SANITIZER_TESTS)
-    get_target_property(UNI_NAV_MCAP_SOURCES uni_nav_mcap SOURCES)
     add_library(uni_nav_mcap_asan STATIC EXCLUDE_FROM_ALL ${UNI_NAV_MCAP_SOURCES})
     target_include_directories(uni_nav_mcap_asan PUBLIC include)
     target_compile_options(uni_nav_mcap_asan PRIVATE ${UNI_NAV_SAN_FLAGS})

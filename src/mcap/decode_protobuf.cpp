@@ -4,6 +4,7 @@
 #include <google/protobuf/descriptor.pb.h>
 #include <google/protobuf/dynamic_message.h>
 #include <google/protobuf/message.h>
+#include <google/protobuf/stubs/logging.h>
 
 #include <algorithm>
 #include <climits>
@@ -535,6 +536,7 @@ class ProtobufDecoder final : public MessageDecoder {
   }
 
   Status decode(const uint8_t* data, size_t size, Value* out) const override {
+    pb::LogSilencer silence;  // errors are returned as Status, not printed by libprotobuf
     try {
       if (size > static_cast<size_t>(INT_MAX)) {
         return error("message of " + std::to_string(size) + " bytes exceeds protobuf's 2 GiB limit");
@@ -574,6 +576,7 @@ class ProtobufDecoder final : public MessageDecoder {
 
 Status makeProtobufDecoder(const std::string& topic, const Schema& schema, std::unique_ptr<MessageDecoder>* out) {
   const std::string where = "topic '" + topic + "': schema '" + schema.name + "' (protobuf)";
+  pb::LogSilencer silence;  // errors are returned as Status, not printed by libprotobuf
   try {
     if (schema.data.size() > static_cast<size_t>(INT_MAX)) {
       return Status(StatusCode::kInvalidRecord, where + ": FileDescriptorSet too large");
