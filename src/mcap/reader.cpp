@@ -5,8 +5,11 @@
 #include <zstd.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
 #include <queue>
+#include <thread>
 
 #include "uni_nav/mcap/compression.h"
 #include "uni_nav/mcap/wire.h"
@@ -110,8 +113,11 @@ Status withOffset(Status s, uint64_t offset, uint8_t opcode) {
 
 }  // namespace
 
-Status forEachChunkRecord(const Chunk& chunk, uint64_t chunk_offset, bool verify_crc, uint64_t max_size,
-                          std::vector<uint8_t>* buffer, const std::function<void(const RecordInfo&)>& record) {
+namespace {
+
+/// Checks a chunk's sizes against its frame and decompresses it (into `buffer`, or in place for "" compression).
+Status decompressChunk(const Chunk& chunk, uint64_t chunk_offset, uint64_t max_size, std::vector<uint8_t>* buffer,
+                       const uint8_t** records_out) {
   const uint8_t kChunk = static_cast<uint8_t>(Opcode::kChunk);
   if (!isSupportedCompression(chunk.compression))
     return Status(StatusCode::kUnsupported, "unknown chunk compression '" + chunk.compression + "'", chunk_offset,
@@ -147,6 +153,14 @@ Status forEachChunkRecord(const Chunk& chunk, uint64_t chunk_offset, bool verify
     if (!s) return withOffset(s, chunk_offset, kChunk);
     records = buffer->data();
   }
+  *records_out = records;
+  return Status::ok();
+}
+
+/// Verifies the CRC of decompressed chunk records and calls `record` for each record in them.
+Status iterateChunkRecords(const Chunk& chunk, uint64_t chunk_offset, const uint8_t* records, bool verify_crc,
+                           const std::function<void(const RecordInfo&)>& record) {
+  const uint8_t kChunk = static_cast<uint8_t>(Opcode::kChunk);
   if (verify_crc && chunk.uncompressed_crc != 0) {
     const uint32_t crc = crc32(0, records, chunk.uncompressed_size);
     if (crc != chunk.uncompressed_crc) {
@@ -175,6 +189,16 @@ Status forEachChunkRecord(const Chunk& chunk, uint64_t chunk_offset, bool verify
     return withOffset(s, chunk_offset, kChunk);
   }
   return Status::ok();
+}
+
+}  // namespace
+
+Status forEachChunkRecord(const Chunk& chunk, uint64_t chunk_offset, bool verify_crc, uint64_t max_size,
+                          std::vector<uint8_t>* buffer, const std::function<void(const RecordInfo&)>& record) {
+  const uint8_t* records = nullptr;
+  Status s = decompressChunk(chunk, chunk_offset, max_size, buffer, &records);
+  if (!s) return s;
+  return iterateChunkRecords(chunk, chunk_offset, records, verify_crc, record);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -708,6 +732,87 @@ struct LoadedChunk {
   uint64_t bytes = 0;    // decompressed bytes held for them
 };
 
+struct PreparedChunk {
+  Status status;
+  Chunk chunk;
+  const uint8_t* records = nullptr;  // decompressed records (in the slot's buffer, or in the file for "")
+};
+
+// Stage 1 of reading a chunk: find its record through the index, parse it, check sizes, decompress.
+PreparedChunk prepareChunk(const uint8_t* d, const ChunkIndex& ci, uint64_t max_size, LoadedChunk* lc) {
+  PreparedChunk out;
+  const uint64_t at = ci.chunk_start_offset;
+  uint64_t len = 0;
+  if (ci.chunk_length < kRecordPrefix || d[at] != static_cast<uint8_t>(Opcode::kChunk) ||
+      (std::memcpy(&len, d + at + 1, 8), len > ci.chunk_length - kRecordPrefix)) {
+    out.status = Status(StatusCode::kIndexMismatch, "ChunkIndex does not point at a Chunk record", at,
+                        static_cast<int>(Opcode::kChunk));
+    return out;
+  }
+  out.status = withOffset(parseChunk(d + at + kRecordPrefix, len, &out.chunk), at, static_cast<uint8_t>(Opcode::kChunk));
+  if (!out.status) return out;
+  out.status = decompressChunk(out.chunk, at, max_size, &lc->buffer, &out.records);
+  return out;
+}
+
+// Runs prepareChunk() on its own thread, one job at a time.
+class ChunkWorker {
+ public:
+  ChunkWorker(const uint8_t* data, uint64_t max_size) : data_(data), max_size_(max_size), thread_([this] { run(); }) {}
+  ~ChunkWorker() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  void submit(const ChunkIndex* ci, LoadedChunk* lc) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job_ci_ = ci;
+      job_lc_ = lc;
+      has_job_ = true;
+      done_ = false;
+    }
+    cv_.notify_all();
+  }
+  PreparedChunk take() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [this] { return done_; });
+    done_ = false;
+    return std::move(result_);
+  }
+
+ private:
+  void run() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (true) {
+      cv_.wait(lock, [this] { return has_job_ || stop_; });
+      if (stop_) return;
+      has_job_ = false;
+      const ChunkIndex* ci = job_ci_;
+      LoadedChunk* lc = job_lc_;
+      lock.unlock();
+      PreparedChunk r = prepareChunk(data_, *ci, max_size_, lc);
+      lock.lock();
+      result_ = std::move(r);
+      done_ = true;
+      cv_.notify_all();
+    }
+  }
+
+  const uint8_t* data_;
+  uint64_t max_size_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool has_job_ = false, done_ = false, stop_ = false;
+  const ChunkIndex* job_ci_ = nullptr;
+  LoadedChunk* job_lc_ = nullptr;
+  PreparedChunk result_;
+  std::thread thread_;  // last: starts after the members it uses
+};
+
 struct Pending {
   Timestamp log_time;
   uint64_t file_offset;      // chunk offset (or message offset outside chunks)
@@ -762,48 +867,66 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
   uint64_t held = 0;
   size_t next_chunk = 0;
   const uint8_t* d = source_->data();
-
-  auto load = [&](const ChunkIndex& ci) {
-    const uint64_t at = ci.chunk_start_offset;
-    Chunk ch;
-    uint64_t len = 0;
-    Status s;
-    if (ci.chunk_length < kRecordPrefix || d[at] != static_cast<uint8_t>(Opcode::kChunk) ||
-        (std::memcpy(&len, d + at + 1, 8), len > ci.chunk_length - kRecordPrefix))
-      s = Status(StatusCode::kIndexMismatch, "ChunkIndex does not point at a Chunk record", at,
-                 static_cast<int>(Opcode::kChunk));
-    else
-      s = parseChunk(d + at + kRecordPrefix, len, &ch);
-    if (!s) {
-      if (on_problem) on_problem(withOffset(s, at, static_cast<uint8_t>(Opcode::kChunk)));
-      return;
-    }
-    int slot;
+  const uint64_t max_size = max_chunk_size_;
+  auto take_slot = [&]() {
     if (!free_slots.empty()) {
-      slot = free_slots.back();
+      const int slot = free_slots.back();
       free_slots.pop_back();
+      return slot;
+    }
+    slots.emplace_back(new LoadedChunk);
+    return static_cast<int>(slots.size() - 1);
+  };
+
+  // Stage 1 (decompression) may run on a worker thread one chunk ahead of stage 2 (CRC, record parsing, delivery)
+  // on this thread: on two cores the CRC then costs no wall time.
+  const bool prefetch = o.read_ahead && chunks.size() > 1 && std::thread::hardware_concurrency() > 1;
+  std::unique_ptr<ChunkWorker> worker;
+  if (prefetch) worker.reset(new ChunkWorker(d, max_size));
+  int ahead_slot = -1;
+  auto submit_ahead = [&](size_t index) {
+    if (!worker || index >= chunks.size()) return;
+    ahead_slot = take_slot();
+    worker->submit(chunks[index], slots[static_cast<size_t>(ahead_slot)].get());
+  };
+  submit_ahead(0);
+
+  auto load = [&](size_t index) {
+    const ChunkIndex& ci = *chunks[index];
+    const uint64_t at = ci.chunk_start_offset;
+    PreparedChunk prepared;
+    int slot;
+    if (worker) {
+      prepared = worker->take();
+      slot = ahead_slot;
+      submit_ahead(index + 1);
     } else {
-      slot = static_cast<int>(slots.size());
-      slots.emplace_back(new LoadedChunk);
+      slot = take_slot();
+      prepared = prepareChunk(d, ci, max_size, slots[static_cast<size_t>(slot)].get());
+    }
+    if (!prepared.status) {
+      if (on_problem) on_problem(prepared.status);
+      free_slots.push_back(slot);
+      return;
     }
     LoadedChunk& lc = *slots[static_cast<size_t>(slot)];
     std::vector<Pending> found;
-    s = forEachChunkRecord(ch, at, o.verify_crcs, max_chunk_size_, &lc.buffer, [&](const RecordInfo& r) {
+    Status s = iterateChunkRecords(prepared.chunk, at, prepared.records, o.verify_crcs, [&](const RecordInfo& r) {
       if (r.opcode != static_cast<uint8_t>(Opcode::kMessage)) return;
       Message m;
       if (!parseMessage(r.content, r.length, &m) || !in_range(m.log_time) || !want_channel(m.channel_id)) return;
       found.push_back(Pending{m.log_time, at, r.offset_in_chunk, slot, r.content, r.length});
     });
-    // A chunk cut short still delivers the messages before the cut; other failures deliver nothing.
+    // A chunk cut short still delivers the messages before the cut; a CRC mismatch delivers nothing.
     if (!s && on_problem) on_problem(s);
     if (found.empty()) {
       free_slots.push_back(slot);
       return;
     }
     lc.pending = found.size();
-    lc.bytes = ch.compression.empty() ? 0 : ch.uncompressed_size;
+    lc.bytes = prepared.chunk.compression.empty() ? 0 : prepared.chunk.uncompressed_size;
     held += lc.bytes;
-    peak_chunk_bytes_ = std::max(peak_chunk_bytes_, held);
+    peak_chunk_bytes_ = std::max(peak_chunk_bytes_, held + (worker && index + 1 < chunks.size() ? ci.uncompressed_size : 0));
     for (const Pending& p : found) heap.push(p);
   };
 
@@ -811,7 +934,7 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     // Load every chunk that may hold a message earlier than the earliest one pending.
     while (next_chunk < chunks.size() &&
            (heap.empty() || chunks[next_chunk]->message_start_time <= heap.top().log_time)) {
-      load(*chunks[next_chunk++]);
+      load(next_chunk++);
     }
     if (heap.empty()) break;
     const Pending p = heap.top();
@@ -836,6 +959,7 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
       }
     }
   }
+  if (worker && next_chunk < chunks.size()) (void)worker->take();  // stopped early: collect the read-ahead
   return Status::ok();
 }
 

@@ -151,6 +151,55 @@ TEST_P(RoundTrip, StreamReaderSeesEveryRecordAndVerifiesCrcs) {
 
 INSTANTIATE_TEST_SUITE_P(Compressions, RoundTrip, ::testing::Values("", "zstd", "lz4"));
 
+TEST(IndexedReader, ReadAheadGivesTheSameMessagesAndStopsCleanly) {
+  WriterOptions o;
+  o.chunk_size = 1500;
+  std::vector<Written> written;
+  const auto bytes = makeFile(o, 600, &written);
+  BufferSource src(bytes.data(), bytes.size());
+  IndexedReader r;
+  ASSERT_TRUE(r.open(src).isOk());
+  ReadMessageOptions with, without;
+  without.read_ahead = false;
+  expectSame(readAll(r, with), readAll(r, without));
+  for (int stop_after : {1, 7, 250}) {
+    int n = 0;
+    ASSERT_TRUE(r.readMessages(with, [&](const Message&, const Channel&, const Schema*) { return ++n < stop_after; })
+                    .isOk());
+    EXPECT_EQ(n, stop_after);
+  }
+}
+
+TEST(IndexedReader, MemoryIsBoundedByTheChunksNotTheFile) {
+  // Log times increase: chunks do not overlap, so at most one chunk plus the one read ahead is held.
+  BufferSink sink;
+  Writer w;
+  WriterOptions o;
+  o.chunk_size = 64 * 1024;
+  ASSERT_TRUE(w.open(&sink, o).isOk());
+  Channel c{1, 0, "/big", "json", {}};
+  ASSERT_TRUE(w.addChannel(&c).isOk());
+  std::vector<uint8_t> payload(8000);
+  std::mt19937 rng(3);
+  for (auto& b : payload) b = static_cast<uint8_t>(rng());
+  for (uint32_t i = 0; i < 2000; ++i) ASSERT_TRUE(w.write(Message{1, i, 1000 + i, 1000 + i, payload.data(), payload.size()}).isOk());
+  ASSERT_TRUE(w.close().isOk());
+  BufferSource src(sink.bytes.data(), sink.bytes.size());
+  IndexedReader r;
+  ASSERT_TRUE(r.open(src).isOk());
+  uint64_t largest = 0, total = 0;
+  for (const auto& ci : r.summary().chunk_indexes) {
+    largest = std::max(largest, ci.uncompressed_size);
+    total += ci.uncompressed_size;
+  }
+  ASSERT_GT(total, 100 * largest);
+  size_t n = 0;
+  ASSERT_TRUE(r.readMessages({}, [&](const Message&, const Channel&, const Schema*) { return ++n, true; }).isOk());
+  EXPECT_EQ(n, 2000u);
+  EXPECT_LE(r.peakChunkBytes(), 2 * largest);
+  EXPECT_GT(r.peakChunkBytes(), 0u);
+}
+
 TEST(Recovery, TruncatedFilesKeepEveryCompleteChunk) {
   WriterOptions o;
   o.chunk_size = 2000;

@@ -104,6 +104,9 @@ struct ReadMessageOptions {
   Timestamp start = 0;           ///< inclusive
   Timestamp end = std::numeric_limits<Timestamp>::max();  ///< exclusive (max: no end)
   bool verify_crcs = true;
+  /// Decompress the next chunk on a worker thread while this one is checked and delivered (machines with more than
+  /// one core). Costs one more chunk of memory.
+  bool read_ahead = true;
 };
 
 class IndexedReader {
@@ -119,7 +122,8 @@ class IndexedReader {
   using MessageCallback = std::function<bool(const Message&, const Channel&, const Schema*)>;
   /// Messages in log-time order (ties: file order). Decompresses only chunks that overlap the range and hold a
   /// wanted channel; memory is bounded by the chunks overlapping one another in time (one chunk for files whose
-  /// chunks do not overlap). Damaged chunks are skipped and reported through `on_problem`.
+  /// chunks do not overlap), plus one chunk read ahead. Damaged chunks are skipped and reported through
+  /// `on_problem`. The callback runs on the calling thread.
   Status readMessages(const ReadMessageOptions& options, const MessageCallback& callback,
                       const std::function<void(const Status&)>& on_problem = {});
 
