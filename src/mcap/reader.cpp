@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <condition_variable>
 #include <cstring>
+#include <deque>
 #include <mutex>
 #include <queue>
 #include <thread>
@@ -738,8 +739,9 @@ struct PreparedChunk {
   const uint8_t* records = nullptr;  // decompressed records (in the slot's buffer, or in the file for "")
 };
 
-// Stage 1 of reading a chunk: find its record through the index, parse it, check sizes, decompress.
-PreparedChunk prepareChunk(const uint8_t* d, const ChunkIndex& ci, uint64_t max_size, LoadedChunk* lc) {
+// Stage 1 of reading a chunk: find its record through the index, parse it, check sizes, decompress, verify the CRC.
+PreparedChunk prepareChunk(const uint8_t* d, const ChunkIndex& ci, uint64_t max_size, bool verify_crc,
+                           LoadedChunk* lc) {
   PreparedChunk out;
   const uint64_t at = ci.chunk_start_offset;
   uint64_t len = 0;
@@ -752,65 +754,85 @@ PreparedChunk prepareChunk(const uint8_t* d, const ChunkIndex& ci, uint64_t max_
   out.status = withOffset(parseChunk(d + at + kRecordPrefix, len, &out.chunk), at, static_cast<uint8_t>(Opcode::kChunk));
   if (!out.status) return out;
   out.status = decompressChunk(out.chunk, at, max_size, &lc->buffer, &out.records);
+  if (!out.status || !verify_crc || out.chunk.uncompressed_crc == 0) return out;
+  const uint32_t crc = crc32(0, out.records, out.chunk.uncompressed_size);
+  if (crc != out.chunk.uncompressed_crc) {
+    char buf[96];
+    std::snprintf(buf, sizeof(buf), "chunk CRC 0x%08x, records give 0x%08x", out.chunk.uncompressed_crc, crc);
+    out.status = Status(StatusCode::kCrcMismatch, buf, at, static_cast<int>(Opcode::kChunk));
+  }
   return out;
 }
 
-// Runs prepareChunk() on its own thread, one job at a time.
-class ChunkWorker {
+// Runs prepareChunk() for chunks ahead of the one being delivered, on a few worker threads; results are taken in
+// submission order.
+class ChunkPipeline {
  public:
-  ChunkWorker(const uint8_t* data, uint64_t max_size) : data_(data), max_size_(max_size), thread_([this] { run(); }) {}
-  ~ChunkWorker() {
+  ChunkPipeline(const uint8_t* data, uint64_t max_size, bool verify_crc, unsigned threads)
+      : data_(data), max_size_(max_size), verify_crc_(verify_crc) {
+    for (unsigned i = 0; i < threads; ++i) threads_.emplace_back([this] { run(); });
+  }
+  ~ChunkPipeline() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       stop_ = true;
     }
     cv_.notify_all();
-    thread_.join();
+    for (auto& t : threads_) t.join();
   }
-  void submit(const ChunkIndex* ci, LoadedChunk* lc) {
+  void submit(size_t seq, const ChunkIndex* ci, LoadedChunk* lc) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      job_ci_ = ci;
-      job_lc_ = lc;
-      has_job_ = true;
-      done_ = false;
+      jobs_.push_back(Job{seq, ci, lc});
     }
     cv_.notify_all();
   }
-  PreparedChunk take() {
+  PreparedChunk take(size_t seq) {
     std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [this] { return done_; });
-    done_ = false;
-    return std::move(result_);
+    cv_.wait(lock, [&] { return results_.count(seq) > 0; });
+    PreparedChunk r = std::move(results_[seq]);
+    results_.erase(seq);
+    return r;
+  }
+  /// Waits for every submitted job (before the slots they write into go away).
+  void drain() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&] { return jobs_.empty() && busy_ == 0; });
   }
 
  private:
+  struct Job {
+    size_t seq;
+    const ChunkIndex* ci;
+    LoadedChunk* lc;
+  };
   void run() {
     std::unique_lock<std::mutex> lock(mutex_);
     while (true) {
-      cv_.wait(lock, [this] { return has_job_ || stop_; });
+      cv_.wait(lock, [this] { return !jobs_.empty() || stop_; });
       if (stop_) return;
-      has_job_ = false;
-      const ChunkIndex* ci = job_ci_;
-      LoadedChunk* lc = job_lc_;
+      const Job job = jobs_.front();
+      jobs_.pop_front();
+      ++busy_;
       lock.unlock();
-      PreparedChunk r = prepareChunk(data_, *ci, max_size_, lc);
+      PreparedChunk r = prepareChunk(data_, *job.ci, max_size_, verify_crc_, job.lc);
       lock.lock();
-      result_ = std::move(r);
-      done_ = true;
+      results_[job.seq] = std::move(r);
+      --busy_;
       cv_.notify_all();
     }
   }
 
   const uint8_t* data_;
   uint64_t max_size_;
+  bool verify_crc_;
   std::mutex mutex_;
   std::condition_variable cv_;
-  bool has_job_ = false, done_ = false, stop_ = false;
-  const ChunkIndex* job_ci_ = nullptr;
-  LoadedChunk* job_lc_ = nullptr;
-  PreparedChunk result_;
-  std::thread thread_;  // last: starts after the members it uses
+  std::deque<Job> jobs_;
+  std::map<size_t, PreparedChunk> results_;
+  unsigned busy_ = 0;
+  bool stop_ = false;
+  std::vector<std::thread> threads_;  // last: started after the members they use
 };
 
 struct Pending {
@@ -878,31 +900,37 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     return static_cast<int>(slots.size() - 1);
   };
 
-  // Stage 1 (decompression) may run on a worker thread one chunk ahead of stage 2 (CRC, record parsing, delivery)
-  // on this thread: on two cores the CRC then costs no wall time.
-  const bool prefetch = o.read_ahead && chunks.size() > 1 && std::thread::hardware_concurrency() > 1;
-  std::unique_ptr<ChunkWorker> worker;
-  if (prefetch) worker.reset(new ChunkWorker(d, max_size));
-  int ahead_slot = -1;
-  auto submit_ahead = [&](size_t index) {
-    if (!worker || index >= chunks.size()) return;
-    ahead_slot = take_slot();
-    worker->submit(chunks[index], slots[static_cast<size_t>(ahead_slot)].get());
+  // Stage 1 (decompression, CRC) runs on worker threads for the next chunks while this thread parses and delivers
+  // the current one (machines with more than one core). The window is one chunk per worker.
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const size_t window = o.read_ahead && chunks.size() > 1 && cores > 1 ? std::min<size_t>(cores, 4) : 0;
+  std::unique_ptr<ChunkPipeline> pipeline;
+  if (window) pipeline.reset(new ChunkPipeline(d, max_size, o.verify_crcs, static_cast<unsigned>(window)));
+  std::map<size_t, int> ahead_slots;
+  size_t submitted = 0;
+  auto fill_window = [&](size_t upto) {
+    while (pipeline && submitted < chunks.size() && submitted < upto) {
+      const int slot = take_slot();
+      ahead_slots[submitted] = slot;
+      pipeline->submit(submitted, chunks[submitted], slots[static_cast<size_t>(slot)].get());
+      ++submitted;
+    }
   };
-  submit_ahead(0);
+  fill_window(window);
 
   auto load = [&](size_t index) {
     const ChunkIndex& ci = *chunks[index];
     const uint64_t at = ci.chunk_start_offset;
     PreparedChunk prepared;
     int slot;
-    if (worker) {
-      prepared = worker->take();
-      slot = ahead_slot;
-      submit_ahead(index + 1);
+    if (pipeline) {
+      prepared = pipeline->take(index);
+      slot = ahead_slots.at(index);
+      ahead_slots.erase(index);
+      fill_window(index + 1 + window);
     } else {
       slot = take_slot();
-      prepared = prepareChunk(d, ci, max_size, slots[static_cast<size_t>(slot)].get());
+      prepared = prepareChunk(d, ci, max_size, o.verify_crcs, slots[static_cast<size_t>(slot)].get());
     }
     if (!prepared.status) {
       if (on_problem) on_problem(prepared.status);
@@ -911,7 +939,7 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     }
     LoadedChunk& lc = *slots[static_cast<size_t>(slot)];
     std::vector<Pending> found;
-    Status s = iterateChunkRecords(prepared.chunk, at, prepared.records, o.verify_crcs, [&](const RecordInfo& r) {
+    Status s = iterateChunkRecords(prepared.chunk, at, prepared.records, /*verify_crc=*/false, [&](const RecordInfo& r) {
       if (r.opcode != static_cast<uint8_t>(Opcode::kMessage)) return;
       Message m;
       if (!parseMessage(r.content, r.length, &m) || !in_range(m.log_time) || !want_channel(m.channel_id)) return;
@@ -926,7 +954,9 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     lc.pending = found.size();
     lc.bytes = prepared.chunk.compression.empty() ? 0 : prepared.chunk.uncompressed_size;
     held += lc.bytes;
-    peak_chunk_bytes_ = std::max(peak_chunk_bytes_, held + (worker && index + 1 < chunks.size() ? ci.uncompressed_size : 0));
+    uint64_t in_flight = 0;
+    for (size_t k = index + 1; k < submitted; ++k) in_flight += chunks[k]->uncompressed_size;
+    peak_chunk_bytes_ = std::max(peak_chunk_bytes_, held + in_flight);
     for (const Pending& p : found) heap.push(p);
   };
 
@@ -959,7 +989,7 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
       }
     }
   }
-  if (worker && next_chunk < chunks.size()) (void)worker->take();  // stopped early: collect the read-ahead
+  if (pipeline) pipeline->drain();  // stopped early: let the read-ahead finish before its buffers go
   return Status::ok();
 }
 

@@ -3,6 +3,7 @@
 
 #include <cstring>
 #include <random>
+#include <thread>
 
 #include "uni_nav/mcap/compression.h"
 #include "uni_nav/mcap/reader.h"
@@ -171,7 +172,7 @@ TEST(IndexedReader, ReadAheadGivesTheSameMessagesAndStopsCleanly) {
 }
 
 TEST(IndexedReader, MemoryIsBoundedByTheChunksNotTheFile) {
-  // Log times increase: chunks do not overlap, so at most one chunk plus the one read ahead is held.
+  // Log times increase: chunks do not overlap, so one chunk is held, plus one read ahead per worker thread.
   BufferSink sink;
   Writer w;
   WriterOptions o;
@@ -196,7 +197,14 @@ TEST(IndexedReader, MemoryIsBoundedByTheChunksNotTheFile) {
   size_t n = 0;
   ASSERT_TRUE(r.readMessages({}, [&](const Message&, const Channel&, const Schema*) { return ++n, true; }).isOk());
   EXPECT_EQ(n, 2000u);
-  EXPECT_LE(r.peakChunkBytes(), 2 * largest);
+  const uint64_t workers = std::min(4u, std::max(1u, std::thread::hardware_concurrency()));
+  EXPECT_LE(r.peakChunkBytes(), (1 + (workers > 1 ? workers : 0)) * largest);
+  ReadMessageOptions one_at_a_time;
+  one_at_a_time.read_ahead = false;
+  n = 0;
+  ASSERT_TRUE(r.readMessages(one_at_a_time, [&](const Message&, const Channel&, const Schema*) { return ++n, true; }).isOk());
+  EXPECT_EQ(n, 2000u);
+  EXPECT_LE(r.peakChunkBytes(), largest);
   EXPECT_GT(r.peakChunkBytes(), 0u);
 }
 

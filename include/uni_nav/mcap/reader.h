@@ -104,8 +104,8 @@ struct ReadMessageOptions {
   Timestamp start = 0;           ///< inclusive
   Timestamp end = std::numeric_limits<Timestamp>::max();  ///< exclusive (max: no end)
   bool verify_crcs = true;
-  /// Decompress the next chunk on a worker thread while this one is checked and delivered (machines with more than
-  /// one core). Costs one more chunk of memory.
+  /// Decompress and CRC-check the next chunks on worker threads (one per core, at most 4) while this thread parses
+  /// and delivers the current one (machines with more than one core). Costs one chunk of memory per worker.
   bool read_ahead = true;
 };
 
@@ -122,7 +122,7 @@ class IndexedReader {
   using MessageCallback = std::function<bool(const Message&, const Channel&, const Schema*)>;
   /// Messages in log-time order (ties: file order). Decompresses only chunks that overlap the range and hold a
   /// wanted channel; memory is bounded by the chunks overlapping one another in time (one chunk for files whose
-  /// chunks do not overlap), plus one chunk read ahead. Damaged chunks are skipped and reported through
+  /// chunks do not overlap), plus one chunk read ahead per worker (see read_ahead). Damaged chunks are skipped and reported through
   /// `on_problem`. The callback runs on the calling thread.
   Status readMessages(const ReadMessageOptions& options, const MessageCallback& callback,
                       const std::function<void(const Status&)>& on_problem = {});
