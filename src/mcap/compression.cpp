@@ -6,10 +6,16 @@
 
 #include <cstring>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace uni_nav {
 namespace mcap {
 
-uint32_t crc32(uint32_t crc, const uint8_t* data, size_t size) {
+namespace {
+
+uint32_t zlibCrc32(uint32_t crc, const uint8_t* data, size_t size) {
   // zlib's crc32 takes uInt lengths: feed large buffers in pieces.
   uLong c = crc;
   while (size > 0) {
@@ -19,6 +25,74 @@ uint32_t crc32(uint32_t crc, const uint8_t* data, size_t size) {
     size -= n;
   }
   return static_cast<uint32_t>(c);
+}
+
+#if defined(__x86_64__)
+// CRC-32 (reflected 0xEDB88320) by carry-less multiplication: folds 64 bytes per step (Intel, "Fast CRC Computation
+// for Generic Polynomials Using PCLMULQDQ"). `state` is the raw register (no pre/post inversion); `size` >= 64 and
+// a multiple of 16. Checked against zlib in compression tests.
+#define UNI_NAV_CLMUL __attribute__((target("pclmul,sse4.1")))
+UNI_NAV_CLMUL inline __m128i load16(const uint8_t* q) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(q)); }
+UNI_NAV_CLMUL inline __m128i fold16(__m128i x, __m128i k, __m128i next) {
+  return _mm_xor_si128(_mm_xor_si128(_mm_clmulepi64_si128(x, k, 0x00), _mm_clmulepi64_si128(x, k, 0x11)), next);
+}
+
+UNI_NAV_CLMUL uint32_t crc32Fold(uint32_t state, const uint8_t* p, size_t size) {
+  const __m128i k1k2 = _mm_set_epi64x(0x1c6e41596LL, 0x154442bd4LL);
+  const __m128i k3k4 = _mm_set_epi64x(0x0ccaa009eLL, 0x1751997d0LL);
+  const __m128i k5 = _mm_set_epi64x(0, 0x163cd6124LL);
+  const __m128i poly = _mm_set_epi64x(0x1f7011641LL, 0x1db710641LL);
+  const __m128i mask32 = _mm_set_epi32(0, 0, 0, -1);
+  __m128i x1 = _mm_xor_si128(load16(p), _mm_cvtsi32_si128(static_cast<int>(state)));
+  __m128i x2 = load16(p + 16), x3 = load16(p + 32), x4 = load16(p + 48);
+  p += 64;
+  size -= 64;
+  while (size >= 64) {
+    x1 = fold16(x1, k1k2, load16(p));
+    x2 = fold16(x2, k1k2, load16(p + 16));
+    x3 = fold16(x3, k1k2, load16(p + 32));
+    x4 = fold16(x4, k1k2, load16(p + 48));
+    p += 64;
+    size -= 64;
+  }
+  x1 = fold16(x1, k3k4, x2);
+  x1 = fold16(x1, k3k4, x3);
+  x1 = fold16(x1, k3k4, x4);
+  while (size >= 16) {
+    x1 = fold16(x1, k3k4, load16(p));
+    p += 16;
+    size -= 16;
+  }
+  // 128 -> 64 bits (appends 32 zero bits), then 64 -> 32 with a Barrett reduction.
+  __m128i t = _mm_clmulepi64_si128(k3k4, x1, 0x01);
+  x1 = _mm_xor_si128(_mm_srli_si128(x1, 8), t);
+  __m128i x2b = x1;
+  x1 = _mm_clmulepi64_si128(_mm_and_si128(x1, mask32), k5, 0x00);
+  x1 = _mm_xor_si128(x1, _mm_srli_si128(x2b, 4));
+  x2b = x1;
+  x1 = _mm_clmulepi64_si128(_mm_and_si128(x1, mask32), poly, 0x10);
+  x1 = _mm_clmulepi64_si128(_mm_and_si128(x1, mask32), poly, 0x00);
+  x1 = _mm_xor_si128(x1, x2b);
+  return static_cast<uint32_t>(_mm_extract_epi32(x1, 1));
+}
+
+bool haveClmul() {
+  static const bool have = __builtin_cpu_supports("pclmul") && __builtin_cpu_supports("sse4.1");
+  return have;
+}
+#endif
+
+}  // namespace
+
+uint32_t crc32(uint32_t crc, const uint8_t* data, size_t size) {
+#if defined(__x86_64__)
+  if (size >= 256 && haveClmul()) {
+    const size_t bulk = size & ~size_t{15};
+    const uint32_t state = crc32Fold(~crc, data, bulk);
+    return zlibCrc32(~state, data + bulk, size - bulk);
+  }
+#endif
+  return zlibCrc32(crc, data, size);
 }
 
 bool isSupportedCompression(const std::string& c) { return c.empty() || c == "zstd" || c == "lz4"; }

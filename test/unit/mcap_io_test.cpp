@@ -347,6 +347,30 @@ TEST(Compression, Crc32MatchesZlibCheckValue) {
   EXPECT_EQ(crc32(0, reinterpret_cast<const uint8_t*>(s), 9), 0xCBF43926u);
 }
 
+TEST(Compression, Crc32MatchesZlibOnEveryLengthAndChaining) {
+  // The carry-less-multiplication path (>= 256 bytes) against a plain bitwise CRC-32.
+  auto reference = [](uint32_t crc, const uint8_t* p, size_t n) {
+    crc = ~crc;
+    for (size_t i = 0; i < n; ++i) {
+      crc ^= p[i];
+      for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+    }
+    return ~crc;
+  };
+  std::mt19937 rng(11);
+  std::vector<uint8_t> buf(5000);
+  for (auto& b : buf) b = static_cast<uint8_t>(rng());
+  for (size_t n = 0; n < 1200; n += (n < 300 ? 1 : 7)) {
+    const size_t off = rng() % 16;  // unaligned starts
+    ASSERT_EQ(crc32(0, buf.data() + off, n), reference(0, buf.data() + off, n)) << n;
+    const uint32_t seed = static_cast<uint32_t>(rng());
+    ASSERT_EQ(crc32(seed, buf.data() + off, n), reference(seed, buf.data() + off, n)) << n;
+  }
+  const uint32_t whole = crc32(0, buf.data(), buf.size());
+  EXPECT_EQ(crc32(crc32(0, buf.data(), 1777), buf.data() + 1777, buf.size() - 1777), whole);
+  EXPECT_EQ(whole, reference(0, buf.data(), buf.size()));
+}
+
 }  // namespace
 }  // namespace mcap
 }  // namespace uni_nav
