@@ -1,5 +1,6 @@
 // Writer -> reader round trips, recovery of damaged files and bounds on lying length fields.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstring>
 #include <random>
@@ -13,6 +14,11 @@
 namespace uni_nav {
 namespace mcap {
 namespace {
+
+// A path in the test temp folder, unique to this process (the plain and sanitizer builds run in parallel).
+std::string tempPath(const std::string& name) {
+  return ::testing::TempDir() + "/" + std::to_string(::getpid()) + "_" + name;
+}
 
 struct Written {
   uint16_t channel;
@@ -295,7 +301,7 @@ TEST(Recovery, BadChunkCrcIsReportedAndTheChunkSkipped) {
 }
 
 TEST(Writer, UnclosedFileNeverAppearsUnderItsFinalName) {
-  const std::string path = ::testing::TempDir() + "/uni_nav_unclosed.mcap";
+  const std::string path = tempPath("uni_nav_unclosed.mcap");
   std::remove(path.c_str());
   std::remove((path + ".partial").c_str());
   {
