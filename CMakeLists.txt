@@ -24,15 +24,16 @@ set(UNI_NAV_MCAP_SOURCES
   src/mcap/decode_ros1.cpp
   src/mcap/typed.cpp)
 
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+find_package(ZLIB REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+
 # libFuzzer build of the MCAP reader and decoders only (clang): scripts/fuzz_mcap.sh.
 option(UNI_NAV_FUZZ "build only the MCAP libFuzzer target (needs clang)" OFF)
 if(UNI_NAV_FUZZ)
-  find_package(PkgConfig REQUIRED)
-  pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
-  pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
-  find_package(ZLIB REQUIRED)
-  find_package(Protobuf REQUIRED)
-  find_package(nlohmann_json 3.11 REQUIRED)
   add_library(uni_nav_mcap_fuzz STATIC ${UNI_NAV_MCAP_SOURCES})
   target_include_directories(uni_nav_mcap_fuzz PUBLIC include)
   target_compile_options(uni_nav_mcap_fuzz PRIVATE -fsanitize=fuzzer-no-link,address,undefined -g -O1)
@@ -50,12 +51,6 @@ find_package(catkin REQUIRED COMPONENTS
   message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(Threads REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
-pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
-find_package(ZLIB REQUIRED)
-find_package(Protobuf REQUIRED)
-find_package(nlohmann_json 3.11 REQUIRED)
 
 add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)

@@ -147,6 +147,17 @@ int openOrExit(const std::string& path, std::unique_ptr<FileSource>* src) {
   return kExitOk;
 }
 
+// Opens `path` for indexed reading (summary, or a scan of a damaged file); an exit status on failure.
+int openIndexed(const std::string& path, std::unique_ptr<FileSource>* src, IndexedReader* r) {
+  if (int rc = openOrExit(path, src)) return rc;
+  const Status s = r->open(**src);
+  if (!s) {
+    std::fprintf(stderr, "uni_mcap: %s\n", s.describe(path).c_str());
+    return kExitUnreadable;
+  }
+  return kExitOk;
+}
+
 void printProblems(const std::string& file, const std::vector<Status>& problems, size_t max = 50) {
   for (size_t i = 0; i < problems.size() && i < max; ++i)
     std::fprintf(stderr, "  %s\n", problems[i].describe(file).c_str());
@@ -162,13 +173,8 @@ int cmdInfo(const Args& a) {
   }
   const std::string& path = a.positional[0];
   std::unique_ptr<FileSource> src;
-  if (int rc = openOrExit(path, &src)) return rc;
   IndexedReader r;
-  Status s = r.open(*src);
-  if (!s) {
-    std::fprintf(stderr, "uni_mcap: %s\n", s.describe(path).c_str());
-    return kExitUnreadable;
-  }
+  if (int rc = openIndexed(path, &src, &r)) return rc;
   const Summary& sum = r.summary();
   const Statistics& st = sum.statistics;
   const double duration = st.message_count ? (st.message_end_time - st.message_start_time) / 1e9 : 0.0;
@@ -311,13 +317,8 @@ int cmdCat(const Args& a) {
   }
   const bool raw = a.flags.count("raw") > 0;
   std::unique_ptr<FileSource> src;
-  if (int rc = openOrExit(path, &src)) return rc;
   IndexedReader r;
-  Status s = r.open(*src);
-  if (!s) {
-    std::fprintf(stderr, "uni_mcap: %s\n", s.describe(path).c_str());
-    return kExitUnreadable;
-  }
+  if (int rc = openIndexed(path, &src, &r)) return rc;
   for (const auto& t : ro.topics) {
     bool found = false;
     for (const auto& kv : r.summary().channels) found = found || kv.second.topic == t;
@@ -328,7 +329,7 @@ int cmdCat(const Args& a) {
   uint64_t n = 0;
   std::vector<Status> problems;
   std::string line;
-  s = r.readMessages(
+  const Status s = r.readMessages(
       ro,
       [&](const Message& m, const Channel& c, const Schema* schema) {
         json j;
