@@ -154,6 +154,12 @@ if(CATKIN_ENABLE_TESTING)
     endforeach()
   endforeach()
 
+  catkin_add_gtest(mcap_ros1_types_test test/unit/mcap_ros1_types_test.cpp)
+  target_include_directories(mcap_ros1_types_test PRIVATE ${catkin_INCLUDE_DIRS})
+  target_link_libraries(mcap_ros1_types_test uni_nav_mcap ${catkin_LIBRARIES} gtest_main)
+  set_tests_properties(_ctest_uni_nav_gtest_mcap_ros1_types_test PROPERTIES FIXTURES_REQUIRED mcap_fixtures
+                       ENVIRONMENT "${UNI_NAV_MCAP_TEST_ENV}")
+
   # The command-line tool on the fixtures: info, cat, validate exit codes, recover, compress.
   add_test(NAME uni_mcap_cli COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
            ${PROJECT_SOURCE_DIR}/test/check_uni_mcap_cli.py $<TARGET_FILE:uni_mcap> ${UNI_NAV_MCAP_FIXTURES})
