@@ -173,11 +173,12 @@ int readBench(const std::string& path, int repeat) {
                         return n;
                       },
                       {}});
-  auto indexed = [&](bool crc) {
-    return [&, crc] {
+  auto indexed = [&](bool crc, bool read_ahead = true) {
+    return [&, crc, read_ahead] {
       uint64_t n = 0, bytes = 0;
       ReadMessageOptions ro;
       ro.verify_crcs = crc;
+      ro.read_ahead = read_ahead;
       (void)r.readMessages(ro, [&](const Message& m, const Channel&, const Schema*) {
         bytes += m.data_size;
         ++n;
@@ -189,6 +190,7 @@ int readBench(const std::string& path, int repeat) {
   };
   variants.push_back({"uni_nav IndexedReader, log-time order, CRC verified", indexed(true), {}});
   variants.push_back({"uni_nav IndexedReader, log-time order, no CRC", indexed(false), {}});
+  variants.push_back({"uni_nav IndexedReader, one thread, CRC verified", indexed(true, false), {}});
   variants.push_back({"uni_nav stream reader, file order, CRC verified", [&] {
                         struct V : StreamVisitor {
                           uint64_t n = 0, bytes = 0;
