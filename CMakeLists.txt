@@ -47,18 +47,18 @@ if(UNI_NAV_FUZZ)
 endif()
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp std_msgs geometry_msgs sensor_msgs diagnostic_msgs diagnostic_updater tf2 tf2_ros tf2_geometry_msgs
-  message_generation)
+  roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs diagnostic_updater tf2 tf2_ros tf2_msgs
+  tf2_geometry_msgs rosbag topic_tools message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(Threads REQUIRED)
 
-add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg)
+add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg RawAudio.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES uni_nav_core uni_nav_mcap
-  CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs diagnostic_msgs message_runtime
+  CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs message_runtime
   DEPENDS EIGEN3)
 
 # --- ROS-free core: the logic of every component, unit-tested without ROS. ---------------------------------------
@@ -85,9 +85,10 @@ add_executable(uni_mcap_bench src/tools/uni_mcap_bench.cpp)
 target_link_libraries(uni_mcap_bench uni_nav_mcap PkgConfig::ZSTD)
 
 # --- Thin ROS adapters. ----------------------------------------------------------------------------------------------
-add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp)
+add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp src/ros/mcap_conversion.cpp)
 target_include_directories(uni_nav_ros PUBLIC include ${catkin_INCLUDE_DIRS})
-target_link_libraries(uni_nav_ros uni_nav_core ${catkin_LIBRARIES})
+target_link_libraries(uni_nav_ros uni_nav_core uni_nav_mcap ${catkin_LIBRARIES})
+add_dependencies(uni_nav_ros ${PROJECT_NAME}_generate_messages_cpp)
 
 function(uni_nav_node name)
   add_executable(${name} src/nodes/${name}.cpp)
@@ -100,6 +101,10 @@ uni_nav_node(joystick_node)
 uni_nav_node(deadman_mux_node)
 uni_nav_node(waypoint_controller_node)
 uni_nav_node(chair_monitor_node)
+
+add_executable(mcap_to_bag src/tools/mcap_to_bag.cpp)
+target_link_libraries(mcap_to_bag uni_nav_ros uni_nav_mcap ${catkin_LIBRARIES})
+install(TARGETS mcap_to_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(TARGETS uni_nav_core uni_nav_mcap uni_nav_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

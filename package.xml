@@ -16,6 +16,10 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>tf2_msgs</depend>
+  <depend>rosbag</depend>
+  <depend>topic_tools</depend>
   <depend>diagnostic_msgs</depend>
   <depend>diagnostic_updater</depend>
   <depend>tf2</depend>
@@ -24,7 +28,6 @@
   <depend>eigen</depend>
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
-  <exec_depend>rosbag</exec_depend>
   <exec_depend>rospy</exec_depend>
 
   <test_depend>rostest</test_depend>

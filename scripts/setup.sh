@@ -21,8 +21,9 @@ PACKAGES=(
   ros-geometry-msgs libgeometry-msgs-dev python3-geometry-msgs
   ros-sensor-msgs libsensor-msgs-dev python3-sensor-msgs
   ros-diagnostic-msgs libdiagnostic-msgs-dev python3-diagnostic-msgs libdiagnostic-updater-dev
-  libtf2-ros-dev libtf2-geometry-msgs-dev python3-tf2-msgs python3-tf2-ros
-  librosbag-dev python3-rosbag
+  ros-nav-msgs libnav-msgs-dev python3-nav-msgs
+  libtf2-ros-dev libtf2-geometry-msgs-dev ros-tf2-msgs libtf2-msgs-dev python3-tf2-msgs python3-tf2-ros
+  librosbag-dev python3-rosbag libtopic-tools-dev
   librostest-dev python3-rostest
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libzstd-dev liblz4-dev zlib1g-dev libprotobuf-dev nlohmann-json3-dev

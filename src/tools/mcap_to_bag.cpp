@@ -1,0 +1,289 @@
+// mcap_to_bag: convert an MCAP recording (ros1, Foxglove protobuf or JSON channels) into a ROS 1 bag with standard
+// message types and the recording's times. `mcap_to_bag --help`.
+#include <rosbag/bag.h>
+#include <unistd.h>
+
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "uni_nav/mcap/reader.h"
+#include "uni_nav/ros/mcap_conversion.h"
+
+using namespace uni_nav;
+using mcap::Status;
+
+namespace {
+
+const char* kUsage = R"(mcap_to_bag: convert an MCAP recording into a ROS 1 bag
+
+usage: mcap_to_bag IN.mcap OUT.bag [options]
+
+options:
+  --compression lz4|bz2|none   bag chunk compression (default lz4)
+  --chunk-size BYTES           bag chunk threshold (default 786432)
+  --topics A,B                 convert only these MCAP topics
+  --exclude A,B                skip these MCAP topics
+  --start TIME --end TIME      time range on the recording clock (seconds, or nanoseconds with "ns"; end exclusive)
+  --stamps log|header          bag time = MCAP log_time (default) or the message's header stamp
+  --quiet                      no progress bar
+
+Channels: ros1 channels are copied byte for byte (type, md5 from the channel metadata or computed from the ros1msg
+schema, callerid, latching); Foxglove CompressedImage -> sensor_msgs/CompressedImage (original bytes),
+RawImage -> sensor_msgs/Image, CameraCalibration -> sensor_msgs/CameraInfo, PoseInFrame -> geometry_msgs/PoseStamped,
+FrameTransform -> tf2_msgs/TFMessage (/tf_static latched), LocationFix -> sensor_msgs/NavSatFix,
+RawAudio -> uni_nav/RawAudio, IMU (JSON or protobuf) -> sensor_msgs/Imu, in protobuf or JSON encoding. Channels
+without a conversion are skipped and listed at the end. Damaged inputs (truncated, bad CRC) convert every complete
+message; what was lost is reported. The bag is written as OUT.bag.partial and renamed when complete.
+Exit status: 0 ok (also for a damaged input that converted), 1 failure, 2 input unreadable, 64 usage.
+)";
+
+bool parseTime(const std::string& s, uint64_t* t) {
+  char* end = nullptr;
+  if (s.size() > 2 && s.compare(s.size() - 2, 2, "ns") == 0) {
+    *t = std::strtoull(s.c_str(), &end, 10);
+    return end == s.c_str() + s.size() - 2;
+  }
+  const double v = std::strtod(s.c_str(), &end);
+  if (*end != '\0' || !(v >= 0) || !std::isfinite(v)) return false;
+  *t = static_cast<uint64_t>(std::llround(v * 1e9));
+  return true;
+}
+
+std::set<std::string> splitList(const std::string& s) {
+  std::set<std::string> out;
+  std::stringstream ss(s);
+  std::string t;
+  while (std::getline(ss, t, ','))
+    if (!t.empty()) out.insert(t);
+  return out;
+}
+
+struct TopicStats {
+  std::string mcap_type, ros_type;
+  uint64_t in = 0, out = 0, failed = 0;
+  std::string first_error;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> pos;
+  std::map<std::string, std::string> opt;
+  bool quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (a == "--quiet") {
+      quiet = true;
+    } else if (a.rfind("--", 0) == 0) {
+      static const std::set<std::string> known = {"compression", "chunk-size", "topics", "exclude", "start", "end",
+                                                  "stamps"};
+      const std::string name = a.substr(2);
+      if (!known.count(name) || i + 1 >= argc) {
+        std::fprintf(stderr, "mcap_to_bag: unknown option or missing value: %s\n(mcap_to_bag --help)\n", a.c_str());
+        return 64;
+      }
+      opt[name] = argv[++i];
+    } else {
+      pos.push_back(a);
+    }
+  }
+  if (pos.size() != 2) {
+    std::fputs(kUsage, stderr);
+    return 64;
+  }
+  const std::string in = pos[0], out = pos[1];
+  rosbag::compression::CompressionType compression = rosbag::compression::LZ4;
+  if (opt.count("compression")) {
+    const std::string c = opt["compression"];
+    if (c == "lz4") compression = rosbag::compression::LZ4;
+    else if (c == "bz2") compression = rosbag::compression::BZ2;
+    else if (c == "none") compression = rosbag::compression::Uncompressed;
+    else {
+      std::fprintf(stderr, "mcap_to_bag: --compression must be lz4, bz2 or none\n");
+      return 64;
+    }
+  }
+  uint32_t chunk_size = 768 * 1024;
+  if (opt.count("chunk-size")) chunk_size = static_cast<uint32_t>(std::strtoul(opt["chunk-size"].c_str(), nullptr, 10));
+  mcap::ReadMessageOptions ro;
+  if (opt.count("topics")) ro.topics = splitList(opt["topics"]);
+  const std::set<std::string> exclude = opt.count("exclude") ? splitList(opt["exclude"]) : std::set<std::string>{};
+  if (opt.count("start") && !parseTime(opt["start"], &ro.start)) {
+    std::fprintf(stderr, "mcap_to_bag: bad --start\n");
+    return 64;
+  }
+  if (opt.count("end") && !parseTime(opt["end"], &ro.end)) {
+    std::fprintf(stderr, "mcap_to_bag: bad --end\n");
+    return 64;
+  }
+  const bool header_stamps = opt.count("stamps") && opt["stamps"] == "header";
+  if (opt.count("stamps") && opt["stamps"] != "header" && opt["stamps"] != "log") {
+    std::fprintf(stderr, "mcap_to_bag: --stamps must be log or header\n");
+    return 64;
+  }
+
+  std::unique_ptr<mcap::FileSource> src;
+  Status s = mcap::FileSource::open(in, &src);
+  if (!s) {
+    std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe().c_str());
+    return 2;
+  }
+  mcap::IndexedReader reader;
+  s = reader.open(*src);
+  if (!s) {
+    std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe(in).c_str());
+    return 2;
+  }
+  const mcap::Summary& sum = reader.summary();
+  if (!sum.scan_status.isOk())
+    std::fprintf(stderr, "mcap_to_bag: %s is damaged; converting every complete message: %s\n", in.c_str(),
+                 sum.scan_status.describe().c_str());
+
+  // One converter per channel; skipped channels with their reason.
+  std::map<uint16_t, std::unique_ptr<ChannelConverter>> converters;
+  std::vector<std::string> skipped;
+  std::map<std::string, TopicStats> stats;
+  for (const auto& kv : sum.channels) {
+    const mcap::Channel& c = kv.second;
+    if (!ro.topics.empty() && !ro.topics.count(c.topic)) continue;
+    if (exclude.count(c.topic)) continue;
+    const auto sc = sum.schemas.find(c.schema_id);
+    const mcap::Schema* schema = sc == sum.schemas.end() ? nullptr : &sc->second;
+    std::unique_ptr<ChannelConverter> conv;
+    Status cs = ChannelConverter::create(c, schema, &conv);
+    if (!cs) {
+      skipped.push_back(c.topic + " [" + c.message_encoding + "/" + (schema ? schema->name : "no schema") + "]: " +
+                        cs.message);
+      continue;
+    }
+    TopicStats& st = stats[c.topic];
+    st.mcap_type = schema ? schema->name : "";
+    st.ros_type = conv->rosType();
+    converters[c.id] = std::move(conv);
+  }
+  if (!ro.topics.empty())
+    for (const auto& t : ro.topics) {
+      bool found = false;
+      for (const auto& kv : sum.channels) found = found || kv.second.topic == t;
+      if (!found) std::fprintf(stderr, "mcap_to_bag: no channel with topic '%s'\n", t.c_str());
+    }
+  // Read only channels that convert.
+  std::set<std::string> wanted;
+  for (const auto& kv : converters) wanted.insert(sum.channels.at(kv.first).topic);
+  ro.topics = wanted;
+
+  const std::string partial = out + ".partial";
+  rosbag::Bag bag;
+  try {
+    bag.open(partial, rosbag::bagmode::Write);
+    bag.setCompression(compression);
+    bag.setChunkThreshold(chunk_size);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "mcap_to_bag: cannot write %s: %s\n", partial.c_str(), e.what());
+    return 1;
+  }
+
+  const uint64_t t0 = sum.statistics.message_start_time, t1 = sum.statistics.message_end_time;
+  const bool tty = isatty(STDERR_FILENO);
+  int last_pct = -1;
+  uint64_t written = 0;
+  std::vector<Status> problems;
+  std::string failure;
+  topic_tools::ShapeShifter shape;
+  if (!wanted.empty()) {
+    s = reader.readMessages(
+        ro,
+        [&](const mcap::Message& m, const mcap::Channel& c, const mcap::Schema*) {
+          TopicStats& st = stats[c.topic];
+          ++st.in;
+          const ChannelConverter& conv = *converters.at(c.id);
+          ros::Time stamp = toRosTime(m.log_time);
+          ros::Time header_stamp = stamp;
+          Status cs = conv.convert(m, &shape, &header_stamp);
+          if (!cs) {
+            if (st.failed++ == 0) st.first_error = cs.describe();
+            return true;
+          }
+          if (header_stamps && !header_stamp.isZero()) stamp = header_stamp;
+          try {
+            auto header = boost::make_shared<ros::M_string>();
+            (*header)["topic"] = c.topic;
+            (*header)["type"] = shape.getDataType();
+            (*header)["md5sum"] = shape.getMD5Sum();
+            (*header)["message_definition"] = shape.getMessageDefinition();
+            (*header)["callerid"] = conv.callerid().empty() ? std::string("/mcap_to_bag") : conv.callerid();
+            (*header)["latching"] = conv.latching() ? "1" : "0";
+            bag.write(c.topic, stamp, shape, header);
+          } catch (const std::exception& e) {
+            failure = std::string("writing the bag failed: ") + e.what();
+            return false;
+          }
+          ++st.out;
+          ++written;
+          if (!quiet && t1 > t0) {
+            const int pct = static_cast<int>(100.0 * (m.log_time - std::min(m.log_time, t0)) / (t1 - t0));
+            if (pct != last_pct && (tty || pct % 10 == 0)) {
+              last_pct = pct;
+              if (tty) {
+                const int bar = pct / 2;
+                std::fprintf(stderr, "\r[%-50s] %3d%% %" PRIu64 " messages", std::string(bar, '#').c_str(), pct,
+                             written);
+              } else {
+                std::fprintf(stderr, "mcap_to_bag: %3d%% (%" PRIu64 " messages)\n", pct, written);
+              }
+            }
+          }
+          return true;
+        },
+        [&](const Status& p) { problems.push_back(p); });
+  }
+  if (!quiet && tty) std::fprintf(stderr, "\n");
+  try {
+    bag.close();
+  } catch (const std::exception& e) {
+    failure = std::string("closing the bag failed: ") + e.what();
+  }
+  if (!failure.empty() || !s) {
+    std::fprintf(stderr, "mcap_to_bag: %s\n", failure.empty() ? s.describe(in).c_str() : failure.c_str());
+    std::remove(partial.c_str());
+    return 1;
+  }
+  if (std::rename(partial.c_str(), out.c_str()) != 0) {
+    std::fprintf(stderr, "mcap_to_bag: cannot rename %s to %s\n", partial.c_str(), out.c_str());
+    return 1;
+  }
+
+  std::printf("%s -> %s: %" PRIu64 " messages on %zu topics\n", in.c_str(), out.c_str(), written, stats.size());
+  std::printf("  %-36s %-28s %-30s %9s %9s\n", "topic", "MCAP schema", "ROS type", "in", "written");
+  uint64_t failed = 0;
+  for (const auto& kv : stats) {
+    std::printf("  %-36s %-28s %-30s %9" PRIu64 " %9" PRIu64 "\n", kv.first.c_str(), kv.second.mcap_type.c_str(),
+                kv.second.ros_type.c_str(), kv.second.in, kv.second.out);
+    if (kv.second.failed) {
+      std::printf("    %" PRIu64 " messages did not convert, first: %s\n", kv.second.failed, kv.second.first_error.c_str());
+      failed += kv.second.failed;
+    }
+  }
+  if (!skipped.empty()) {
+    std::printf("skipped channels (%zu):\n", skipped.size());
+    for (const auto& k : skipped) std::printf("  %s\n", k.c_str());
+  }
+  if (!problems.empty() || !sum.scan_status.isOk()) {
+    std::printf("input damage:\n");
+    if (!sum.scan_status.isOk()) std::printf("  %s\n", sum.scan_status.describe(in).c_str());
+    for (const auto& p : problems) std::printf("  %s\n", p.describe(in).c_str());
+  }
+  return 0;
+}
