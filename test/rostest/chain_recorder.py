@@ -11,7 +11,13 @@ import rospy
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import Joy
 
-from uni_nav.msg import ControllerState, MuxState
+try:
+    from uni_nav.msg import ControllerState, MuxState
+except ImportError:  # say why: which paths were searched
+    import sys as _sys
+    _sys.stderr.write("chain_recorder: cannot import uni_nav.msg; PYTHONPATH=%s sys.path=%s\n" % (
+        os.environ.get("PYTHONPATH"), _sys.path))
+    raise
 
 T0 = 1700000000.0  # start of every scenario bag (scripts/make_scenario_bags.py)
 CYCLE = 0.05       # deadman_mux / waypoint_controller default rate: 20 Hz

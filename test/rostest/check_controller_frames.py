@@ -12,7 +12,12 @@ import rostest
 import tf2_ros
 from geometry_msgs.msg import Pose, TransformStamped, Twist
 
-from uni_nav.msg import ControllerState, Waypoints
+try:
+    from uni_nav.msg import ControllerState, Waypoints
+except ImportError:  # say why: which paths were searched
+    sys.stderr.write("check_controller_frames: cannot import uni_nav.msg; PYTHONPATH=%s sys.path=%s\n" % (
+        os.environ.get("PYTHONPATH"), sys.path))
+    raise
 
 
 class ControllerFramesTest(unittest.TestCase):
