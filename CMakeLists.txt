@@ -48,7 +48,7 @@ endif()
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs diagnostic_updater tf2 tf2_ros tf2_msgs
-  tf2_geometry_msgs rosbag topic_tools message_generation)
+  tf2_geometry_msgs rosbag topic_tools std_srvs rosgraph_msgs message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -101,6 +101,7 @@ uni_nav_node(joystick_node)
 uni_nav_node(deadman_mux_node)
 uni_nav_node(waypoint_controller_node)
 uni_nav_node(chair_monitor_node)
+uni_nav_node(mcap_replay_node)
 
 add_executable(mcap_to_bag src/tools/mcap_to_bag.cpp)
 target_link_libraries(mcap_to_bag uni_nav_ros uni_nav_mcap ${catkin_LIBRARIES})

@@ -20,6 +20,8 @@
   <depend>tf2_msgs</depend>
   <depend>rosbag</depend>
   <depend>topic_tools</depend>
+  <depend>std_srvs</depend>
+  <depend>rosgraph_msgs</depend>
   <depend>diagnostic_msgs</depend>
   <depend>diagnostic_updater</depend>
   <depend>tf2</depend>

@@ -24,6 +24,7 @@ PACKAGES=(
   ros-nav-msgs libnav-msgs-dev python3-nav-msgs
   libtf2-ros-dev libtf2-geometry-msgs-dev ros-tf2-msgs libtf2-msgs-dev python3-tf2-msgs python3-tf2-ros
   librosbag-dev python3-rosbag libtopic-tools-dev
+  ros-std-srvs libstd-srvs-dev python3-std-srvs libros-rosgraph-msgs-dev ros-rosgraph-msgs
   librostest-dev python3-rostest
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libzstd-dev liblz4-dev zlib1g-dev libprotobuf-dev nlohmann-json3-dev

@@ -152,6 +152,7 @@ class Ros1Passthrough : public ChannelConverter {
   }
   const std::string& rosType() const override { return type_; }
   bool latching() const override { return latching_; }
+  void describe(topic_tools::ShapeShifter* p) const override { p->morph(md5_, type_, definition_, latching_ ? "1" : "0"); }
   Status convert(const mcap::Message& m, topic_tools::ShapeShifter* out, ros::Time*) const override {
     out->morph(md5_, type_, definition_, latching_ ? "1" : "0");
     ros::serialization::IStream is(const_cast<uint8_t*>(m.data), static_cast<uint32_t>(m.data_size));
@@ -171,6 +172,7 @@ class TypedConverter : public ChannelConverter {
   TypedConverter(std::unique_ptr<mcap::MessageDecoder> decoder, std::string topic)
       : decoder_(std::move(decoder)), topic_(std::move(topic)), type_(ros::message_traits::DataType<RosMsg>::value()) {}
   const std::string& rosType() const override { return type_; }
+  void describe(topic_tools::ShapeShifter* p) const override { describeAs<RosMsg>(p); }
   Status convert(const mcap::Message& m, topic_tools::ShapeShifter* out, ros::Time* stamp) const override {
     mcap::Value v;
     Status s = decoder_->decode(m.data, m.data_size, &v);
@@ -200,6 +202,7 @@ class TfConverter : public ChannelConverter {
       : decoder_(std::move(decoder)), topic_(std::move(topic)), type_(ros::message_traits::DataType<tf2_msgs::TFMessage>::value()) {}
   const std::string& rosType() const override { return type_; }
   bool latching() const override { return topic_ == "/tf_static" || topic_ == "tf_static"; }
+  void describe(topic_tools::ShapeShifter* p) const override { describeAs<tf2_msgs::TFMessage>(p, latching()); }
   Status convert(const mcap::Message& m, topic_tools::ShapeShifter* out, ros::Time* stamp) const override {
     mcap::Value v;
     Status s = decoder_->decode(m.data, m.data_size, &v);

@@ -48,6 +48,24 @@ void ParamReader::get(const std::string& name, std::string& value) {
     problems_.push_back("~" + name + " must be a string");
 }
 
+void ParamReader::get(const std::string& name, std::vector<std::string>& value) {
+  XmlRpc::XmlRpcValue v;
+  if (!fetch(name, v)) return;
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+    problems_.push_back("~" + name + " must be a list of strings");
+    return;
+  }
+  std::vector<std::string> out;
+  for (int i = 0; i < v.size(); ++i) {
+    if (v[i].getType() != XmlRpc::XmlRpcValue::TypeString) {
+      problems_.push_back("~" + name + "[" + std::to_string(i) + "] must be a string");
+      return;
+    }
+    out.push_back(static_cast<std::string>(v[i]));
+  }
+  value = out;
+}
+
 std::vector<std::string> ParamReader::problems() const {
   std::vector<std::string> out = problems_;
   std::vector<std::string> names;

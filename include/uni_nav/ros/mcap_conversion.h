@@ -37,6 +37,13 @@ geometry_msgs::PoseStamped toRos(const mcap::PoseInFrame& m);
 geometry_msgs::TransformStamped toRos(const mcap::FrameTransform& m);
 uni_nav::RawAudio toRos(const mcap::RawAudio& m);
 
+/// Morphs a ShapeShifter into the type of M (no data).
+template <typename M>
+void describeAs(topic_tools::ShapeShifter* out, bool latching = false) {
+  out->morph(ros::message_traits::MD5Sum<M>::value(), ros::message_traits::DataType<M>::value(),
+             ros::message_traits::Definition<M>::value(), latching ? "1" : "0");
+}
+
 /// Serialises a ROS message into a ShapeShifter of its type.
 template <typename M>
 void toShapeShifter(const M& msg, topic_tools::ShapeShifter* out) {
@@ -68,6 +75,8 @@ class ChannelConverter {
   virtual bool latching() const { return false; }
   /// The ROS 1 connection header callerid from the channel metadata ("" if none).
   virtual const std::string& callerid() const;
+  /// Morphs `prototype` into the output type (md5, definition) without data: for advertising before the first message.
+  virtual void describe(topic_tools::ShapeShifter* prototype) const = 0;
   /// Converts one message. `stamp` receives the message's own header stamp when it has one (else unchanged).
   virtual mcap::Status convert(const mcap::Message& message, topic_tools::ShapeShifter* out,
                                ros::Time* stamp) const = 0;

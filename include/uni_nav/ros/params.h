@@ -18,6 +18,7 @@ class ParamReader {
   void get(const std::string& name, int& value);
   void get(const std::string& name, bool& value);
   void get(const std::string& name, std::string& value);
+  void get(const std::string& name, std::vector<std::string>& value);  ///< a list of strings
   /// Marks ~name as known without reading it (read elsewhere, e.g. by diagnostic_updater).
   void allow(const std::string& name) { known_.insert(name); }
 
