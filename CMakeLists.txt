@@ -170,6 +170,10 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME uni_mcap_cli COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
            ${PROJECT_SOURCE_DIR}/test/check_uni_mcap_cli.py $<TARGET_FILE:uni_mcap> ${UNI_NAV_MCAP_FIXTURES})
   set_tests_properties(uni_mcap_cli PROPERTIES FIXTURES_REQUIRED mcap_fixtures ENVIRONMENT "${UNI_NAV_MCAP_TEST_ENV}")
+  add_test(NAME mcap_to_bag_round_trip COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
+           ${PROJECT_SOURCE_DIR}/test/check_mcap_to_bag.py $<TARGET_FILE:mcap_to_bag> $<TARGET_FILE:uni_mcap>
+           ${UNI_NAV_MCAP_FIXTURES})
+  set_tests_properties(mcap_to_bag_round_trip PROPERTIES FIXTURES_REQUIRED mcap_fixtures)
 
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
   foreach(t ${UNI_NAV_ROSTESTS})
