@@ -175,7 +175,15 @@ if(CATKIN_ENABLE_TESTING)
            ${UNI_NAV_MCAP_FIXTURES})
   set_tests_properties(mcap_to_bag_round_trip PROPERTIES FIXTURES_REQUIRED mcap_fixtures)
 
+  # rostests that read the MCAP fixtures.
+  foreach(t replay_fixture)
+    add_rostest(test/rostest/${t}.test DEPENDENCIES mcap_replay_node)
+    set_tests_properties(_ctest_uni_nav_rostest_test_rostest_${t}.test PROPERTIES FIXTURES_REQUIRED mcap_fixtures
+                         ENVIRONMENT "${UNI_NAV_MCAP_TEST_ENV}")
+  endforeach()
+
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
+  list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test)
   foreach(t ${UNI_NAV_ROSTESTS})
     add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node)
   endforeach()

@@ -93,6 +93,7 @@ class McapReplayNode {
     ro.start = first + static_cast<uint64_t>(o_.start * 1e9);
     if (o_.duration > 0) ro.end = ro.start + static_cast<uint64_t>(o_.duration * 1e9);
     do {
+      restarted_ = published_ > 0;
       bool have_origin = false;
       ros::WallTime wall_origin;
       uint64_t log_origin = 0;
@@ -108,7 +109,11 @@ class McapReplayNode {
             // Wait for the message's time (publishing /clock meanwhile); pause / step hold the clock.
             const double offset = (m.log_time - log_origin) / 1e9 / o_.rate;
             while (ros::ok()) {
-              if (waitWhilePaused(&wall_origin)) break;  // a step: publish this message now
+              if (waitWhilePaused(&wall_origin)) {
+                // A step: publish this message now, and let time continue from it.
+                wall_origin = ros::WallTime::now() - ros::WallDuration(offset);
+                break;
+              }
               const double now = (ros::WallTime::now() - wall_origin).toSec();
               if (now >= offset) break;
               const double left = offset - now;
@@ -135,6 +140,9 @@ class McapReplayNode {
 
   void publishClock(uint64_t ns) {
     if (!o_.publish_clock) return;
+    if (ns < last_clock_ && !restarted_) ns = last_clock_;  // never backwards within one pass
+    restarted_ = false;
+    last_clock_ = ns;
     rosgraph_msgs::Clock c;
     c.clock = toRosTime(ns);
     clock_pub_.publish(c);
@@ -198,6 +206,8 @@ class McapReplayNode {
   topic_tools::ShapeShifter shape_;
   std::atomic<bool> paused_{false}, step_{false};
   uint64_t published_ = 0;
+  uint64_t last_clock_ = 0;
+  bool restarted_ = false;  ///< a new loop pass: /clock jumps back to the start once
 };
 
 }  // namespace uni_nav
