@@ -22,7 +22,9 @@ set(UNI_NAV_MCAP_SOURCES
   src/mcap/decode_protobuf.cpp
   src/mcap/decode_json.cpp
   src/mcap/decode_ros1.cpp
-  src/mcap/typed.cpp)
+  src/mcap/typed.cpp
+  src/mcap/encode.cpp
+  src/mcap/foxglove_schemas.cpp)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
@@ -51,13 +53,14 @@ find_package(catkin REQUIRED COMPONENTS
   tf2_geometry_msgs rosbag topic_tools std_srvs rosgraph_msgs message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(yaml-cpp REQUIRED)
 
 add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg RawAudio.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES uni_nav_core uni_nav_mcap
+  LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs message_runtime
   DEPENDS EIGEN3)
 
@@ -76,6 +79,12 @@ target_include_directories(uni_nav_mcap PUBLIC include)
 target_link_libraries(uni_nav_mcap PUBLIC nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB protobuf::libprotobuf)
 set_target_properties(uni_nav_mcap PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Phone recordings: profile (topics/schemas -> streams) and a reader of typed, REP-103 samples (ROS-free).
+add_library(uni_nav_recording src/recording/profile.cpp src/recording/reader.cpp)
+target_include_directories(uni_nav_recording PUBLIC include)
+target_link_libraries(uni_nav_recording PUBLIC uni_nav_mcap PRIVATE yaml-cpp)
+set_target_properties(uni_nav_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(uni_mcap src/tools/uni_mcap.cpp)
 target_link_libraries(uni_mcap uni_nav_mcap)
@@ -107,7 +116,7 @@ add_executable(mcap_to_bag src/tools/mcap_to_bag.cpp)
 target_link_libraries(mcap_to_bag uni_nav_ros uni_nav_mcap ${catkin_LIBRARIES})
 install(TARGETS mcap_to_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-install(TARGETS uni_nav_core uni_nav_mcap uni_nav_ros
+install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/uni_nav/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
@@ -137,7 +146,7 @@ if(CATKIN_ENABLE_TESTING)
                           ZLIB::ZLIB protobuf::libprotobuf)
   endif()
   set(UNI_NAV_MCAP_TEST_ENV "UNI_NAV_MCAP_FIXTURES=${UNI_NAV_MCAP_FIXTURES};UNI_NAV_MCAP_JS=${UNI_NAV_MCAP_JS}")
-  foreach(t mcap_io mcap_decode mcap_fixtures)
+  foreach(t mcap_io mcap_decode mcap_fixtures mcap_encode)
     set(variants "")
     list(APPEND variants "${t}_test|uni_nav_mcap")
     if(UNI_NAV_SANITIZER_TESTS)
@@ -159,6 +168,10 @@ if(CATKIN_ENABLE_TESTING)
       endif()
     endforeach()
   endforeach()
+
+  catkin_add_gtest(recording_test test/unit/recording_test.cpp)
+  target_link_libraries(recording_test uni_nav_recording uni_nav_mcap gtest_main)
+  set_tests_properties(_ctest_uni_nav_gtest_recording_test PROPERTIES ENVIRONMENT "UNI_NAV_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 
   catkin_add_gtest(mcap_ros1_types_test test/unit/mcap_ros1_types_test.cpp)
   target_include_directories(mcap_ros1_types_test PRIVATE ${catkin_INCLUDE_DIRS})
