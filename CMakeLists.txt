@@ -54,6 +54,7 @@ find_package(catkin REQUIRED COMPONENTS
 find_package(Eigen3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg RawAudio.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
@@ -94,9 +95,10 @@ add_executable(uni_mcap_bench src/tools/uni_mcap_bench.cpp)
 target_link_libraries(uni_mcap_bench uni_nav_mcap PkgConfig::ZSTD)
 
 # --- Thin ROS adapters. ----------------------------------------------------------------------------------------------
-add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp src/ros/mcap_conversion.cpp)
-target_include_directories(uni_nav_ros PUBLIC include ${catkin_INCLUDE_DIRS})
-target_link_libraries(uni_nav_ros uni_nav_core uni_nav_mcap ${catkin_LIBRARIES})
+add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp src/ros/mcap_conversion.cpp
+            src/ros/recording_conversion.cpp)
+target_include_directories(uni_nav_ros PUBLIC include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(uni_nav_ros uni_nav_core uni_nav_mcap uni_nav_recording ${catkin_LIBRARIES} ${OpenCV_LIBS})
 add_dependencies(uni_nav_ros ${PROJECT_NAME}_generate_messages_cpp)
 
 function(uni_nav_node name)

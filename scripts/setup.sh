@@ -27,7 +27,7 @@ PACKAGES=(
   ros-std-srvs libstd-srvs-dev python3-std-srvs libros-rosgraph-msgs-dev ros-rosgraph-msgs
   librostest-dev python3-rostest
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libzstd-dev liblz4-dev zlib1g-dev libprotobuf-dev nlohmann-json3-dev libyaml-cpp-dev
+  libzstd-dev liblz4-dev zlib1g-dev libprotobuf-dev nlohmann-json3-dev libyaml-cpp-dev libopencv-dev
   procps
 )
 

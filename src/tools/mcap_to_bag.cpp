@@ -15,7 +15,10 @@
 #include <vector>
 
 #include "uni_nav/mcap/reader.h"
+#include "uni_nav/recording/profile.h"
+#include "uni_nav/recording/reader.h"
 #include "uni_nav/ros/mcap_conversion.h"
+#include "uni_nav/ros/recording_conversion.h"
 
 using namespace uni_nav;
 using mcap::Status;
@@ -32,7 +35,16 @@ options:
   --topics A,B                 convert only these MCAP topics
   --exclude A,B                skip these MCAP topics
   --start TIME --end TIME      time range on the recording clock (seconds, or nanoseconds with "ns"; end exclusive)
-  --stamps log|header          bag time = MCAP log_time (default) or the message's header stamp
+  --stamps log|header          bag time = MCAP log_time (default) or the message's header stamp (channels
+                               converted one by one; recording streams always use the log time)
+  --profile auto|default|none|FILE
+                               recording profile (config/recording_profile.yaml format). With a profile whose
+                               streams are found (auto: the default profile, if it matches), the recording's
+                               streams become camera/rgb/image_raw/compressed + camera_info, camera/depth/image_raw
+                               (32FC1 metres, NaN invalid) + camera_info, camera/depth/confidence, vio/odom
+                               (nav_msgs/Odometry) + /tf, imu/data, gps/fix, audio, and /tf_static for the camera
+                               frames; every other channel is converted as below (default auto)
+  --decode-rgb                 also write the decoded RGB image (camera/rgb/image_raw, bgr8)
   --quiet                      no progress bar
 
 Channels: ros1 channels are copied byte for byte (type, md5 from the channel metadata or computed from the ros1msg
@@ -86,9 +98,11 @@ int main(int argc, char** argv) {
     }
     if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--decode-rgb") {
+      opt["decode-rgb"] = "1";
     } else if (a.rfind("--", 0) == 0) {
       static const std::set<std::string> known = {"compression", "chunk-size", "topics", "exclude", "start", "end",
-                                                  "stamps"};
+                                                  "stamps", "profile"};
       const std::string name = a.substr(2);
       if (!known.count(name) || i + 1 >= argc) {
         std::fprintf(stderr, "mcap_to_bag: unknown option or missing value: %s\n(mcap_to_bag --help)\n", a.c_str());
@@ -151,6 +165,33 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "mcap_to_bag: %s is damaged; converting every complete message: %s\n", in.c_str(),
                  sum.scan_status.describe().c_str());
 
+  // Recording mode: the profile's streams through the recording reader, the other channels generically.
+  const std::string profile_arg = opt.count("profile") ? opt["profile"] : "auto";
+  recording::RecordingProfile profile = recording::defaultProfile();
+  if (profile_arg != "auto" && profile_arg != "default" && profile_arg != "none") {
+    s = recording::loadProfile(profile_arg, &profile);
+    if (!s) {
+      std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe().c_str());
+      return 64;
+    }
+  }
+  recording::RecordingReader rec;
+  std::set<uint16_t> stream_channels;
+  bool recording_mode = false;
+  if (profile_arg != "none") {
+    s = rec.open(*src, profile);
+    if (!s) {
+      std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe(in).c_str());
+      return 2;
+    }
+    recording_mode = !rec.bindings().empty();
+    if (!recording_mode && profile_arg != "auto")
+      std::fprintf(stderr, "mcap_to_bag: no stream of profile '%s' found in %s; converting channels one by one\n",
+                   profile.name.c_str(), in.c_str());
+    if (recording_mode)
+      for (const auto& b : rec.bindings()) stream_channels.insert(b.channel_ids.begin(), b.channel_ids.end());
+  }
+
   // One converter per channel; skipped channels with their reason.
   std::map<uint16_t, std::unique_ptr<ChannelConverter>> converters;
   std::vector<std::string> skipped;
@@ -159,6 +200,7 @@ int main(int argc, char** argv) {
     const mcap::Channel& c = kv.second;
     if (!ro.topics.empty() && !ro.topics.count(c.topic)) continue;
     if (exclude.count(c.topic)) continue;
+    if (stream_channels.count(c.id)) continue;  // converted as a recording stream
     const auto sc = sum.schemas.find(c.schema_id);
     const mcap::Schema* schema = sc == sum.schemas.end() ? nullptr : &sc->second;
     std::unique_ptr<ChannelConverter> conv;
@@ -202,7 +244,79 @@ int main(int argc, char** argv) {
   std::vector<Status> problems;
   std::string failure;
   topic_tools::ShapeShifter shape;
-  if (!wanted.empty()) {
+  auto progress = [&](uint64_t log_time, int pass) {
+    if (quiet || t1 <= t0) return;
+    const int pct = static_cast<int>(100.0 * (log_time - std::min(log_time, t0)) / (t1 - t0));
+    if (pct == last_pct || (!tty && pct % 10 != 0)) return;
+    last_pct = pct;
+    if (tty)
+      std::fprintf(stderr, "\r[%-50s] %3d%% pass %d, %" PRIu64 " messages", std::string(pct / 2, '#').c_str(), pct,
+                   pass, written);
+    else
+      std::fprintf(stderr, "mcap_to_bag: pass %d %3d%% (%" PRIu64 " messages)\n", pass, pct, written);
+  };
+  auto write_one = [&](const std::string& topic, const ros::Time& stamp, const topic_tools::ShapeShifter& msg,
+                       bool latched, const std::string& callerid) {
+    auto header = boost::make_shared<ros::M_string>();
+    (*header)["topic"] = topic;
+    (*header)["type"] = msg.getDataType();
+    (*header)["md5sum"] = msg.getMD5Sum();
+    (*header)["message_definition"] = msg.getMessageDefinition();
+    (*header)["callerid"] = callerid.empty() ? std::string("/mcap_to_bag") : callerid;
+    (*header)["latching"] = latched ? "1" : "0";
+    bag.write(topic, stamp, msg, header);
+  };
+
+  if (recording_mode) {
+    RecordingToRos to_ros(profile, RecordingTopics{}, opt.count("decode-rgb") > 0);
+    recording::ReadOptions rro;
+    rro.start = ro.start;
+    rro.end = ro.end;
+    std::vector<RosOutput> outs;
+    bool wrote_static = false;
+    std::map<std::string, std::string> stream_source;
+    for (const auto& b : rec.bindings()) stream_source[recording::streamName(b.stream)] = b.topic;
+    try {
+      s = rec.read(
+          rro,
+          [&](const recording::Sample& smp) {
+            if (!wrote_static) {
+              const RosOutput st = to_ros.staticTransforms(toRosTime(smp.log_time));
+              write_one(st.topic, st.time, st.message, true, "");
+              wrote_static = true;
+            }
+            outs.clear();
+            const Status cs = to_ros.convert(smp, &outs);
+            TopicStats& in_st = stats[std::string("[") + recording::streamName(smp.stream) + "] " + smp.topic];
+            in_st.mcap_type = "stream " + std::string(recording::streamName(smp.stream));
+            ++in_st.in;
+            if (!cs) {
+              if (in_st.failed++ == 0) in_st.first_error = cs.describe();
+              return true;
+            }
+            for (const RosOutput& o : outs) {
+              write_one(o.topic, o.time, o.message, o.latched, "");
+              TopicStats& out_st = stats[o.topic];
+              out_st.ros_type = o.message.getDataType();
+              ++out_st.out;
+              ++written;
+            }
+            in_st.ros_type = outs.empty() ? "(with the images)" : "";
+            progress(smp.log_time, 1);
+            return true;
+          },
+          [&](const Status& p) { problems.push_back(p); });
+    } catch (const std::exception& e) {
+      failure = std::string("writing the bag failed: ") + e.what();
+    }
+    for (const auto& k : rec.skippedChannels())
+      if (!converters.count(k.channel_id) && !stream_channels.count(k.channel_id) &&
+          k.reason.find("no stream") == std::string::npos)
+        skipped.push_back(k.topic + ": " + k.reason);
+  }
+
+  last_pct = -1;
+  if (!wanted.empty() && failure.empty()) {
     s = reader.readMessages(
         ro,
         [&](const mcap::Message& m, const mcap::Channel& c, const mcap::Schema*) {
@@ -218,33 +332,14 @@ int main(int argc, char** argv) {
           }
           if (header_stamps && !header_stamp.isZero()) stamp = header_stamp;
           try {
-            auto header = boost::make_shared<ros::M_string>();
-            (*header)["topic"] = c.topic;
-            (*header)["type"] = shape.getDataType();
-            (*header)["md5sum"] = shape.getMD5Sum();
-            (*header)["message_definition"] = shape.getMessageDefinition();
-            (*header)["callerid"] = conv.callerid().empty() ? std::string("/mcap_to_bag") : conv.callerid();
-            (*header)["latching"] = conv.latching() ? "1" : "0";
-            bag.write(c.topic, stamp, shape, header);
+            write_one(c.topic, stamp, shape, conv.latching(), conv.callerid());
           } catch (const std::exception& e) {
             failure = std::string("writing the bag failed: ") + e.what();
             return false;
           }
           ++st.out;
           ++written;
-          if (!quiet && t1 > t0) {
-            const int pct = static_cast<int>(100.0 * (m.log_time - std::min(m.log_time, t0)) / (t1 - t0));
-            if (pct != last_pct && (tty || pct % 10 == 0)) {
-              last_pct = pct;
-              if (tty) {
-                const int bar = pct / 2;
-                std::fprintf(stderr, "\r[%-50s] %3d%% %" PRIu64 " messages", std::string(bar, '#').c_str(), pct,
-                             written);
-              } else {
-                std::fprintf(stderr, "mcap_to_bag: %3d%% (%" PRIu64 " messages)\n", pct, written);
-              }
-            }
-          }
+          progress(m.log_time, recording_mode ? 2 : 1);
           return true;
         },
         [&](const Status& p) { problems.push_back(p); });
