@@ -177,6 +177,7 @@ int main(int argc, char** argv) {
   }
   recording::RecordingReader rec;
   std::set<uint16_t> stream_channels;
+  std::set<recording::Stream> selected_streams;
   bool recording_mode = false;
   if (profile_arg != "none") {
     s = rec.open(*src, profile);
@@ -184,12 +185,18 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe(in).c_str());
       return 2;
     }
-    recording_mode = !rec.bindings().empty();
+    // auto: a phone recording is recognised by its RGB stream; an explicit profile needs any of its streams.
+    recording_mode = profile_arg == "auto" ? rec.binding(recording::Stream::kRgb) != nullptr : !rec.bindings().empty();
     if (!recording_mode && profile_arg != "auto")
       std::fprintf(stderr, "mcap_to_bag: no stream of profile '%s' found in %s; converting channels one by one\n",
                    profile.name.c_str(), in.c_str());
     if (recording_mode)
-      for (const auto& b : rec.bindings()) stream_channels.insert(b.channel_ids.begin(), b.channel_ids.end());
+      for (const auto& b : rec.bindings()) {
+        // --topics / --exclude select streams by their source topic.
+        if ((!ro.topics.empty() && !ro.topics.count(b.topic)) || exclude.count(b.topic)) continue;
+        stream_channels.insert(b.channel_ids.begin(), b.channel_ids.end());
+        selected_streams.insert(b.stream);
+      }
   }
 
   // One converter per channel; skipped channels with their reason.
@@ -267,9 +274,10 @@ int main(int argc, char** argv) {
     bag.write(topic, stamp, msg, header);
   };
 
-  if (recording_mode) {
+  if (recording_mode && !selected_streams.empty()) {
     RecordingToRos to_ros(profile, RecordingTopics{}, opt.count("decode-rgb") > 0);
     recording::ReadOptions rro;
+    rro.streams = selected_streams;
     rro.start = ro.start;
     rro.end = ro.end;
     std::vector<RosOutput> outs;
