@@ -15,7 +15,10 @@
 #include <thread>
 
 #include "uni_nav/mcap/reader.h"
+#include "uni_nav/recording/profile.h"
+#include "uni_nav/recording/reader.h"
 #include "uni_nav/ros/mcap_conversion.h"
+#include "uni_nav/ros/recording_conversion.h"
 #include "uni_nav/ros/params.h"
 
 namespace uni_nav {
@@ -34,6 +37,8 @@ struct ReplayOptions {
   std::vector<std::string> exclude;  ///< never these
   std::string topic_prefix;          ///< prepended to every published topic
   double delay = 0.5;                ///< s to wait after advertising, before the first message
+  std::string profile = "auto";      ///< auto | default | none | a recording profile YAML file
+  bool decode_rgb = true;            ///< recording mode: also publish the decoded RGB image
 };
 
 class McapReplayNode {
@@ -56,6 +61,7 @@ class McapReplayNode {
     if (!sum.scan_status.isOk())
       ROS_WARN("mcap_replay: %s is damaged, replaying every complete message: %s", o_.file.c_str(),
                sum.scan_status.describe().c_str());
+    if (o_.profile != "none" && openRecording()) return true;
     const std::set<std::string> include(o_.topics.begin(), o_.topics.end());
     const std::set<std::string> exclude(o_.exclude.begin(), o_.exclude.end());
     for (const auto& kv : sum.channels) {
@@ -82,10 +88,84 @@ class McapReplayNode {
     return !outputs_.empty();
   }
 
+  // Recording mode: the profile's streams as camera / depth / VIO / IMU / GPS topics (see RecordingToRos).
+  bool openRecording() {
+    profile_ = recording::defaultProfile();
+    if (o_.profile != "auto" && o_.profile != "default") {
+      const mcap::Status s = recording::loadProfile(o_.profile, &profile_);
+      if (!s) {
+        ROS_FATAL("mcap_replay: ~profile: %s", s.describe().c_str());
+        ros::shutdown();
+        return false;
+      }
+    }
+    const mcap::Status s = recording_.open(*src_, profile_);
+    const bool found = s && (o_.profile == "auto" ? recording_.binding(recording::Stream::kRgb) != nullptr
+                                                  : !recording_.bindings().empty());
+    if (!found) {
+      if (o_.profile != "auto")
+        ROS_WARN("mcap_replay: no stream of profile '%s' in %s: replaying channels one by one",
+                 profile_.name.c_str(), o_.file.c_str());
+      return false;
+    }
+    recording_mode_ = true;
+    to_ros_.reset(new RecordingToRos(profile_, RecordingTopics{}, o_.decode_rgb));
+    for (const RosOutput& p : to_ros_->prototypes())
+      rec_pubs_[p.topic] = const_cast<topic_tools::ShapeShifter&>(p.message).advertise(
+          nh_, o_.topic_prefix + p.topic, static_cast<uint32_t>(o_.queue_size), p.latched);
+    for (const auto& b : recording_.bindings())
+      ROS_INFO("mcap_replay: stream %s <- %s [%s]", recording::streamName(b.stream), b.topic.c_str(),
+               b.schema_name.c_str());
+    for (const auto& k : recording_.skippedChannels())
+      ROS_WARN("mcap_replay: skipping topic %s: %s", k.topic.c_str(), k.reason.c_str());
+    return true;
+  }
+
+  void runRecording() {
+    recording::ReadOptions ro;
+    const uint64_t first = recording_.info().start_log_time;
+    ro.start = first + static_cast<uint64_t>(o_.start * 1e9);
+    if (o_.duration > 0) ro.end = ro.start + static_cast<uint64_t>(o_.duration * 1e9);
+    std::vector<RosOutput> outs;
+    do {
+      restarted_ = published_ > 0;
+      Pacer pacer(this);
+      bool sent_static = false;
+      const mcap::Status s = recording_.read(
+          ro,
+          [&](const recording::Sample& smp) {
+            if (!pacer.waitFor(smp.log_time)) return false;
+            if (!sent_static) {
+              const RosOutput st = to_ros_->staticTransforms(toRosTime(smp.log_time));
+              rec_pubs_.at(st.topic).publish(st.message);
+              sent_static = true;
+            }
+            outs.clear();
+            const mcap::Status cs = to_ros_->convert(smp, &outs);
+            if (!cs && warned_streams_.insert(smp.stream).second)
+              ROS_WARN("mcap_replay: stream %s: %s (further errors on it not shown)", recording::streamName(smp.stream),
+                       cs.message.c_str());
+            for (const RosOutput& o : outs) {
+              rec_pubs_.at(o.topic).publish(o.message);
+              ++published_;
+            }
+            return true;
+          },
+          [&](const mcap::Status& p) { ROS_WARN("mcap_replay: %s", p.describe(o_.file).c_str()); });
+      if (!s) ROS_ERROR("mcap_replay: %s", s.describe(o_.file).c_str());
+    } while (o_.loop && ros::ok());
+    ROS_INFO("mcap_replay: done (%lu messages published)", static_cast<unsigned long>(published_));
+  }
+
   /// Plays until the end (or forever with ~loop); returns when done or on shutdown.
   void run() {
     // Give subscribers time to connect to the publishers advertised in open().
     if (o_.delay > 0) ros::WallDuration(o_.delay).sleep();
+    if (recording_mode_) return runRecording();
+    runChannels();
+  }
+
+  void runChannels() {
     const mcap::Summary& sum = reader_.summary();
     const uint64_t first = sum.statistics.message_start_time;
     mcap::ReadMessageOptions ro;
@@ -94,33 +174,11 @@ class McapReplayNode {
     if (o_.duration > 0) ro.end = ro.start + static_cast<uint64_t>(o_.duration * 1e9);
     do {
       restarted_ = published_ > 0;
-      bool have_origin = false;
-      ros::WallTime wall_origin;
-      uint64_t log_origin = 0;
+      Pacer pacer(this);
       const mcap::Status s = reader_.readMessages(
           ro,
           [&](const mcap::Message& m, const mcap::Channel& c, const mcap::Schema*) {
-            if (!ros::ok()) return false;
-            if (!have_origin) {
-              have_origin = true;
-              wall_origin = ros::WallTime::now();
-              log_origin = m.log_time;
-            }
-            // Wait for the message's time (publishing /clock meanwhile); pause / step hold the clock.
-            const double offset = (m.log_time - log_origin) / 1e9 / o_.rate;
-            while (ros::ok()) {
-              if (waitWhilePaused(&wall_origin)) {
-                // A step: publish this message now, and let time continue from it.
-                wall_origin = ros::WallTime::now() - ros::WallDuration(offset);
-                break;
-              }
-              const double now = (ros::WallTime::now() - wall_origin).toSec();
-              if (now >= offset) break;
-              const double left = offset - now;
-              publishClock(log_origin + static_cast<uint64_t>(now * o_.rate * 1e9));
-              ros::WallDuration(std::min(left, 1.0 / o_.clock_rate)).sleep();
-            }
-            publishClock(m.log_time);
+            if (!pacer.waitFor(m.log_time)) return false;
             publish(m, c);
             return true;
           },
@@ -131,6 +189,41 @@ class McapReplayNode {
   }
 
  private:
+  // Paces messages by their log time at ~rate, publishing /clock while waiting; pause and step hold time.
+  class Pacer {
+   public:
+    explicit Pacer(McapReplayNode* node) : n_(node) {}
+    /// Waits until `log_time` is due; false on shutdown.
+    bool waitFor(uint64_t log_time) {
+      if (!have_origin_) {
+        have_origin_ = true;
+        wall_origin_ = ros::WallTime::now();
+        log_origin_ = log_time;
+      }
+      const double offset = (log_time - log_origin_) / 1e9 / n_->o_.rate;
+      while (ros::ok()) {
+        if (n_->waitWhilePaused(&wall_origin_)) {
+          // A step: this message now, and time continues from it.
+          wall_origin_ = ros::WallTime::now() - ros::WallDuration(offset);
+          break;
+        }
+        const double now = (ros::WallTime::now() - wall_origin_).toSec();
+        if (now >= offset) break;
+        n_->publishClock(log_origin_ + static_cast<uint64_t>(now * n_->o_.rate * 1e9));
+        ros::WallDuration(std::min(offset - now, 1.0 / n_->o_.clock_rate)).sleep();
+      }
+      if (!ros::ok()) return false;
+      n_->publishClock(log_time);
+      return true;
+    }
+
+   private:
+    McapReplayNode* n_;
+    bool have_origin_ = false;
+    ros::WallTime wall_origin_;
+    uint64_t log_origin_ = 0;
+  };
+
   struct Output {
     std::string topic;
     std::unique_ptr<ChannelConverter> converter;
@@ -208,6 +301,13 @@ class McapReplayNode {
   uint64_t published_ = 0;
   uint64_t last_clock_ = 0;
   bool restarted_ = false;  ///< a new loop pass: /clock jumps back to the start once
+  // Recording mode.
+  bool recording_mode_ = false;
+  recording::RecordingProfile profile_;
+  recording::RecordingReader recording_;
+  std::unique_ptr<RecordingToRos> to_ros_;
+  std::map<std::string, ros::Publisher> rec_pubs_;
+  std::set<recording::Stream> warned_streams_;
 };
 
 }  // namespace uni_nav
@@ -230,6 +330,8 @@ int main(int argc, char** argv) {
   params.get("exclude", o.exclude);
   params.get("topic_prefix", o.topic_prefix);
   params.get("delay", o.delay);
+  params.get("profile", o.profile);
+  params.get("decode_rgb", o.decode_rgb);
   auto problems = params.problems();
   if (o.file.empty()) problems.push_back("~file (the MCAP recording) must be set");
   if (!(o.rate > 0.0)) problems.push_back("~rate must be > 0");
