@@ -18,9 +18,4 @@ if [ -f "$UNI_NAV_BUILD/devel/setup.bash" ]; then
   # shellcheck disable=SC1091
   source "$UNI_NAV_BUILD/devel/setup.bash"
   eval "$_uni_nav_u"; unset _uni_nav_u
-  # The package's Python messages, whatever catkin's environment cache decided (seen empty on a fresh chroot).
-  case ":${PYTHONPATH:-}:" in
-    *":$UNI_NAV_BUILD/devel/lib/python3/dist-packages:"*) ;;
-    *) export PYTHONPATH="$UNI_NAV_BUILD/devel/lib/python3/dist-packages${PYTHONPATH:+:$PYTHONPATH}" ;;
-  esac
 fi

@@ -72,7 +72,9 @@ fi
 [ "$do_build" = 1 ] || exit 0
 # shellcheck source=scripts/env.sh
 source "$here/scripts/env.sh"
-mkdir -p "$UNI_NAV_BUILD"
+# catkin caches the environment of its devel space at configure time (catkin_generated/setup_cached.sh, applied to
+# every test): folders that do not exist yet are cached as empty PYTHONPATH / LD_LIBRARY_PATH. Create them first.
+mkdir -p "$UNI_NAV_BUILD/devel/lib/python3/dist-packages" "$UNI_NAV_BUILD/devel/lib/pkgconfig"
 log="$UNI_NAV_BUILD/build.log"
 build() {
   cmake -S "$here" -B "$UNI_NAV_BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
