@@ -50,7 +50,11 @@ class ReplayFixtureTest(unittest.TestCase):
         self.assertEqual(len(got), 12)
         self.assertEqual({t for t, _ in got}, set(TOPICS))
         stamps = [m.header.stamp.to_nsec() for _, m in got]
-        self.assertEqual(stamps, sorted(stamps), "log-time order")
+        # each topic has its own connection, so only the order within a topic is observable here
+        for t in TOPICS:
+            per_topic = [m.header.stamp.to_nsec() for tt, m in got if tt == t]
+            self.assertEqual(per_topic, sorted(per_topic), "log-time order on " + t)
+        self.assertEqual(len(set(stamps)), 12, "every message once")
         img = [m for t, m in got if t == "/camera/color/image_raw/compressed"][0]
         self.assertEqual(img.format, "jpeg")
         self.assertEqual(img.header.frame_id, "camera_color_optical_frame")
