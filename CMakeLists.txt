@@ -59,9 +59,11 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg RawAudio.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
+# UNI_NAV_SAMPLE_RECORDING for shells that source devel/setup.bash (or the install space's).
+catkin_add_env_hooks(50.uni_nav SHELLS sh DIRECTORY ${PROJECT_SOURCE_DIR}/scripts/env-hooks)
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording
+  LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs message_runtime
   DEPENDS EIGEN3)
 
@@ -86,6 +88,32 @@ add_library(uni_nav_recording src/recording/profile.cpp src/recording/reader.cpp
 target_include_directories(uni_nav_recording PUBLIC include)
 target_link_libraries(uni_nav_recording PUBLIC uni_nav_mcap PRIVATE yaml-cpp)
 set_target_properties(uni_nav_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Synthetic phone recordings with exact ground truth (ROS-free): docs/synthetic-recordings.md.
+add_library(uni_nav_synth src/synth/random.cpp src/synth/scene.cpp src/synth/render.cpp src/synth/route.cpp
+            src/synth/sensors.cpp src/synth/recording.cpp)
+target_include_directories(uni_nav_synth PUBLIC include ${EIGEN3_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(uni_nav_synth PUBLIC uni_nav_mcap ${OpenCV_LIBS})
+set_target_properties(uni_nav_synth PROPERTIES POSITION_INDEPENDENT_CODE ON)
+add_executable(uni_synth src/tools/uni_synth.cpp)
+target_link_libraries(uni_synth uni_nav_synth)
+install(TARGETS uni_synth RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+# The sample recording (60 s, seed 1, with audio and pedestrians), made at build time: the default of
+# inspect_recording.launch and the input of the recording tests. UNI_NAV_SAMPLE_RECORDING (catkin env hook) names it.
+option(UNI_NAV_SAMPLE_RECORDING "generate the 60 s sample recording at build time (about a minute)" ON)
+set(UNI_NAV_RECORDINGS_DIR ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}/recordings)
+set(UNI_NAV_SAMPLE ${UNI_NAV_RECORDINGS_DIR}/sample.mcap)
+if(UNI_NAV_SAMPLE_RECORDING)
+  add_custom_command(OUTPUT ${UNI_NAV_SAMPLE} ${UNI_NAV_RECORDINGS_DIR}/sample.tum
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${UNI_NAV_RECORDINGS_DIR}
+    COMMAND $<TARGET_FILE:uni_synth> --out ${UNI_NAV_SAMPLE} --seed 1 --duration 60 --audio --pedestrians --quiet
+    DEPENDS uni_synth
+    COMMENT "uni_synth: the 60 s sample recording ${UNI_NAV_SAMPLE}")
+  add_custom_target(sample_recording ALL DEPENDS ${UNI_NAV_SAMPLE})
+  install(FILES ${UNI_NAV_SAMPLE} ${UNI_NAV_RECORDINGS_DIR}/sample.tum
+          DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/recordings)
+endif()
 
 add_executable(uni_mcap src/tools/uni_mcap.cpp)
 target_link_libraries(uni_mcap uni_nav_mcap)
@@ -122,7 +150,7 @@ install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/uni_nav/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(DIRECTORY launch config urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY launch config urdf rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/make_scenario_bags.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # --- Tests. ----------------------------------------------------------------------------------------------------------
@@ -175,6 +203,9 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(recording_test uni_nav_recording uni_nav_mcap gtest_main)
   set_tests_properties(_ctest_uni_nav_gtest_recording_test PROPERTIES ENVIRONMENT "UNI_NAV_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 
+  catkin_add_gtest(synth_test test/unit/synth_test.cpp)
+  target_link_libraries(synth_test uni_nav_synth protobuf::libprotobuf gtest_main)
+
   catkin_add_gtest(mcap_ros1_types_test test/unit/mcap_ros1_types_test.cpp)
   target_include_directories(mcap_ros1_types_test PRIVATE ${catkin_INCLUDE_DIRS})
   target_link_libraries(mcap_ros1_types_test uni_nav_mcap ${catkin_LIBRARIES} gtest_main)
@@ -197,8 +228,15 @@ if(CATKIN_ENABLE_TESTING)
                          ENVIRONMENT "${UNI_NAV_MCAP_TEST_ENV}")
   endforeach()
 
+  # rostests on the sample recording (inspect_recording.launch).
+  if(UNI_NAV_SAMPLE_RECORDING)
+    add_rostest(test/rostest/replay_recording.test DEPENDENCIES mcap_replay_node sample_recording)
+    set_tests_properties(_ctest_uni_nav_rostest_test_rostest_replay_recording.test PROPERTIES
+                         ENVIRONMENT "UNI_NAV_SAMPLE_RECORDING=${UNI_NAV_SAMPLE}")
+  endif()
+
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
-  list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test)
+  list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test)
   foreach(t ${UNI_NAV_ROSTESTS})
     add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node)
   endforeach()

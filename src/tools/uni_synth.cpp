@@ -1,0 +1,163 @@
+// uni_synth: writes a synthetic phone recording (MCAP, default recording profile) with exact ground truth.
+// `uni_synth --help`; docs/synthetic-recordings.md.
+#include <sys/resource.h>
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "uni_nav/synth/recording.h"
+
+using uni_nav::synth::SynthOptions;
+
+namespace {
+
+constexpr int kExitOk = 0, kExitFailure = 1, kExitUsage = 64;
+
+const char* kUsage = R"(uni_synth: writes a synthetic phone recording with exact ground truth
+
+usage: uni_synth --out FILE.mcap [options]
+
+A camera on a rollator (or wheelchair) walks a scripted route through a ray-cast urban street: sidewalk, an uncut
+curb it approaches and turns away from, a staircase it passes, a curb-cut crossing over a zebra crosswalk with a
+wait, facades; optionally pedestrians. The file holds the streams of the default recording profile
+(docs/recording-profile.md): /camera/rgb/compressed (JPEG), /camera/rgb/calibration, /camera/depth/image (32FC1 m),
+/camera/depth/calibration, /camera/depth/confidence (mono8 0/1/2), /arkit/pose (VIO with drift and one failure
+segment), /imu (sensor_msgs/Imu, ros1, 100 Hz), /gps (1 Hz), /audio (with --audio), the metadata "recording", and
+the ground truth as attachments ground_truth.tum and scene.json. FILE.tum beside the file holds the same
+trajectory (TUM: t tx ty tz qx qy qz qw, camera optical frame in a REP-103 world). Same options, same bytes.
+
+options:
+  --out FILE            output .mcap (written as FILE.partial, renamed when complete)     (required)
+  --seed N              random seed (scene, route, sensor noise, failure)                  (default 1)
+  --duration S          recorded seconds                                                    (default 60)
+  --camera-height M     camera above the ground: 0.40 rollator, 0.80 wheelchair             (default 0.40)
+  --width W --height H  RGB size; intrinsics scale with the width                           (default 1280x720)
+  --fps F               camera, depth and VIO rate in Hz                                    (default 30)
+  --render-scale S      ray cast RGB at S x the size, then resize bilinearly (1 = full)     (default 0.5)
+  --jpeg-quality Q      1..100                                                              (default 85)
+  --audio               add /audio (16 kHz mono pcm-s16)
+  --pedestrians         add moving pedestrians
+  --no-tum              do not write FILE.tum (the attachment is always written)
+  --quiet               no progress on stderr
+  --help                this text
+
+Exit status: 0 ok, 1 failure, 64 usage.
+)";
+
+bool parseDouble(const char* s, double* out) {
+  char* end = nullptr;
+  *out = std::strtod(s, &end);
+  return end != s && *end == '\0';
+}
+
+bool parseInt(const char* s, long long* out) {
+  char* end = nullptr;
+  *out = std::strtoll(s, &end, 10);
+  return end != s && *end == '\0';
+}
+
+int usage(const std::string& error) {
+  std::fprintf(stderr, "uni_synth: %s\n(see uni_synth --help)\n", error.c_str());
+  return kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  SynthOptions o;
+  bool quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i], value;
+    bool has_value = false;
+    const size_t eq = a.find('=');
+    if (a.rfind("--", 0) == 0 && eq != std::string::npos) {
+      value = a.substr(eq + 1);
+      a = a.substr(0, eq);
+      has_value = true;
+    }
+    auto next = [&](std::string* v) {
+      if (has_value) {
+        *v = value;
+        return true;
+      }
+      if (i + 1 >= argc) return false;
+      *v = argv[++i];
+      return true;
+    };
+    std::string v;
+    double d;
+    long long n;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return kExitOk;
+    } else if (a == "--audio") {
+      o.audio = true;
+    } else if (a == "--pedestrians") {
+      o.pedestrians = true;
+    } else if (a == "--no-tum") {
+      o.write_tum = false;
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (a == "--out") {
+      if (!next(&v) || v.empty()) return usage("--out needs a file name");
+      o.out_path = v;
+    } else if (a == "--seed") {
+      if (!next(&v) || !parseInt(v.c_str(), &n) || n < 0) return usage("--seed needs a non-negative integer");
+      o.seed = static_cast<uint64_t>(n);
+    } else if (a == "--duration" || a == "--camera-height" || a == "--fps" || a == "--render-scale") {
+      if (!next(&v) || !parseDouble(v.c_str(), &d)) return usage(a + " needs a number");
+      if (a == "--duration") o.duration_s = d;
+      if (a == "--camera-height") o.camera_height_m = d;
+      if (a == "--fps") o.fps = d;
+      if (a == "--render-scale") o.render_scale = d;
+    } else if (a == "--width" || a == "--height" || a == "--jpeg-quality") {
+      if (!next(&v) || !parseInt(v.c_str(), &n)) return usage(a + " needs an integer");
+      if (a == "--width") o.width = static_cast<int>(n);
+      if (a == "--height") o.height = static_cast<int>(n);
+      if (a == "--jpeg-quality") o.jpeg_quality = static_cast<int>(n);
+    } else {
+      return usage("unknown argument '" + std::string(argv[i]) + "'");
+    }
+  }
+  if (o.out_path.empty()) return usage("--out is required");
+  const uni_nav::mcap::Status valid = o.validate();
+  if (!valid) return usage(valid.message);
+
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  auto last = t0;
+  auto progress = [&](double done, double total) {
+    if (quiet) return;
+    const auto now = Clock::now();
+    if (std::chrono::duration<double>(now - last).count() < 2.0 && done + 1e-9 < total - 1.0 / o.fps) return;
+    last = now;
+    const double wall = std::chrono::duration<double>(now - t0).count();
+    const double rate = done > 0 ? wall / done : 0.0;
+    std::fprintf(stderr, "uni_synth: %.1f / %.1f s recorded (%.0f%%), %.2f s per recorded s, eta %.0f s\n", done,
+                 total, 100.0 * done / total, rate, rate * (total - done));
+  };
+  uni_nav::synth::SynthReport report;
+  const uni_nav::mcap::Status st = uni_nav::synth::writeRecording(o, progress, &report);
+  if (!st) {
+    std::fprintf(stderr, "uni_synth: %s\n", st.describe().c_str());
+    return kExitFailure;
+  }
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  struct stat sb {};
+  const long long bytes = ::stat(o.out_path.c_str(), &sb) == 0 ? static_cast<long long>(sb.st_size) : -1;
+  struct rusage ru {};
+  ::getrusage(RUSAGE_SELF, &ru);
+  if (!quiet) {
+    std::fprintf(stderr,
+                 "uni_synth: wrote %s (%lld bytes, %" PRIu64 " frames, %" PRIu64
+                 " messages)%s%s in %.1f s (%.3f s per recorded s), peak RSS %ld MiB\n",
+                 o.out_path.c_str(), bytes, report.frames, report.messages, report.tum_path.empty() ? "" : " and ",
+                 report.tum_path.c_str(), wall, wall / o.duration_s, ru.ru_maxrss / 1024);
+  }
+  return kExitOk;
+}
