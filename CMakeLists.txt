@@ -220,6 +220,10 @@ if(CATKIN_ENABLE_TESTING)
            ${PROJECT_SOURCE_DIR}/test/check_mcap_to_bag.py $<TARGET_FILE:mcap_to_bag> $<TARGET_FILE:uni_mcap>
            ${UNI_NAV_MCAP_FIXTURES})
   set_tests_properties(mcap_to_bag_round_trip PROPERTIES FIXTURES_REQUIRED mcap_fixtures)
+  # Recordings: synthetic (uni_synth), the other app's conventions (written by @mcap/core), damaged copies.
+  add_test(NAME recording_to_bag COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
+           ${PROJECT_SOURCE_DIR}/test/check_recording_to_bag.py $<TARGET_FILE:uni_synth> $<TARGET_FILE:mcap_to_bag>
+           $<TARGET_FILE:uni_mcap> ${UNI_NAV_MCAP_JS} ${PROJECT_SOURCE_DIR})
 
   # rostests that read the MCAP fixtures.
   foreach(t replay_fixture)

@@ -35,6 +35,7 @@ PACKAGES=(
 if [ "$build_tests" = 1 ]; then
   command -v node >/dev/null 2>&1 || PACKAGES+=(nodejs)
   command -v npm >/dev/null 2>&1 || PACKAGES+=(npm)
+  PACKAGES+=(zstd)  # the recording round-trip test decompresses chunks itself
 fi
 
 missing=()

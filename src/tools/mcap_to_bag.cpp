@@ -3,6 +3,7 @@
 #include <rosbag/bag.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -40,11 +41,11 @@ options:
   --profile auto|default|none|FILE
                                recording profile (config/recording_profile.yaml format). With a profile whose
                                streams are found (auto: the default profile, if it matches), the recording's
-                               streams become camera/rgb/image_raw/compressed + camera_info, camera/depth/image_raw
-                               (32FC1 metres, NaN invalid) + camera_info, camera/depth/confidence, vio/odom
-                               (nav_msgs/Odometry) + /tf, imu/data, gps/fix, audio, and /tf_static for the camera
+                               streams become /camera/rgb/image_raw/compressed + camera_info, /camera/depth/image_raw
+                               (32FC1 metres, NaN invalid) + camera_info, /camera/depth/confidence, /vio/odom
+                               (nav_msgs/Odometry) + /tf, /imu/data, /gps/fix, /audio, and /tf_static for the camera
                                frames; every other channel is converted as below (default auto)
-  --decode-rgb                 also write the decoded RGB image (camera/rgb/image_raw, bgr8)
+  --decode-rgb                 also write the decoded RGB image (/camera/rgb/image_raw, bgr8)
   --quiet                      no progress bar
 
 Channels: ros1 channels are copied byte for byte (type, md5 from the channel metadata or computed from the ros1msg
@@ -275,7 +276,7 @@ int main(int argc, char** argv) {
   };
 
   if (recording_mode && !selected_streams.empty()) {
-    RecordingToRos to_ros(profile, RecordingTopics{}, opt.count("decode-rgb") > 0);
+    RecordingToRos to_ros(profile, RecordingTopics{}.absolute(), opt.count("decode-rgb") > 0);
     recording::ReadOptions rro;
     rro.streams = selected_streams;
     rro.start = ro.start;
@@ -289,7 +290,8 @@ int main(int argc, char** argv) {
           rro,
           [&](const recording::Sample& smp) {
             if (!wrote_static) {
-              const RosOutput st = to_ros.staticTransforms(toRosTime(smp.log_time));
+              // Calibrations from before --start are delivered first: the static tf stays inside the range.
+              const RosOutput st = to_ros.staticTransforms(toRosTime(std::max(smp.log_time, ro.start)));
               write_one(st.topic, st.time, st.message, true, "");
               wrote_static = true;
             }

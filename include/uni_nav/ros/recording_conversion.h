@@ -29,6 +29,15 @@ struct RecordingTopics {
   std::string audio = "audio";
   std::string tf = "/tf";
   std::string tf_static = "/tf_static";
+
+  /// The same names made absolute ("/camera/rgb/image_raw", ...), as a bag stores resolved names.
+  RecordingTopics absolute() const {
+    RecordingTopics t = *this;
+    for (std::string* s : {&t.rgb_compressed, &t.rgb_image, &t.rgb_info, &t.depth_image, &t.depth_info,
+                           &t.confidence, &t.odometry, &t.imu, &t.gps, &t.audio, &t.tf, &t.tf_static})
+      if (s->empty() || (*s)[0] != '/') *s = "/" + *s;
+    return t;
+  }
 };
 
 struct RosOutput {

@@ -15,6 +15,7 @@ import { McapWriter, LIBRARY_IDENTIFIER } from "@mcap/core";
 import {
   Rng,
   HandWriter,
+  MemWritable,
   Op,
   OP_NAMES,
   b64,
@@ -60,22 +61,6 @@ function check(cond, what) {
   if (!cond) throw new Error(`internal check failed: ${what}`);
 }
 
-class MemWritable {
-  constructor() {
-    this.parts = [];
-    this.pos = 0n;
-  }
-  position() {
-    return this.pos;
-  }
-  async write(buf) {
-    this.parts.push(Uint8Array.from(buf)); // McapWriter reuses its buffer after write()
-    this.pos += BigInt(buf.length);
-  }
-  bytes() {
-    return concat(this.parts);
-  }
-}
 
 // ---------------------------------------------------------------------------------------------
 // Content of the "standard" fixtures (chunked_*, mixed_compression, unchunked, no_summary and,

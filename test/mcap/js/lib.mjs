@@ -664,3 +664,21 @@ export class HandWriter {
     return this.out.finish();
   }
 }
+
+/** An in-memory IWritable for McapWriter. */
+export class MemWritable {
+  constructor() {
+    this.parts = [];
+    this.pos = 0n;
+  }
+  position() {
+    return this.pos;
+  }
+  async write(buf) {
+    this.parts.push(Uint8Array.from(buf)); // McapWriter reuses its buffer after write()
+    this.pos += BigInt(buf.length);
+  }
+  bytes() {
+    return concat(this.parts);
+  }
+}
