@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -45,6 +46,17 @@ Status FileSource::open(const std::string& path, std::unique_ptr<FileSource>* ou
   ::close(fd);
   *out = std::move(src);
   return Status::ok();
+}
+
+void FileSource::release(uint64_t offset, uint64_t size) const {
+  if (map_ == nullptr || offset >= size_) return;
+  static const uint64_t page = static_cast<uint64_t>(::sysconf(_SC_PAGESIZE));
+  const uint64_t end = std::min(size_, offset + size);
+  const uint64_t first = (offset + page - 1) / page * page;  // whole pages inside the range only
+  const uint64_t last = end == size_ ? end : end / page * page;
+  if (last <= first) return;
+  // A private, read-only file mapping: pages touched again are read back from the file (the page cache).
+  ::madvise(static_cast<uint8_t*>(map_) + first, last - first, MADV_DONTNEED);
 }
 
 FileSource::~FileSource() {

@@ -22,6 +22,7 @@ namespace {
 
 constexpr uint64_t kRecordPrefix = 9;  // opcode + u64 length
 constexpr uint64_t kFooterRecordSize = kRecordPrefix + 20;
+constexpr uint64_t kReleaseBlock = 64ull << 20;  // readers release the file behind them in blocks of this size
 
 Decompressor& threadDecompressor() {
   thread_local Decompressor d;
@@ -227,7 +228,14 @@ class StreamReader {
     uint64_t stop = 0;
     Status s = forEachRecord(
         d, sizeof(kMagic), n, [&](uint8_t op, uint64_t pos, const uint8_t* c, uint64_t len) {
-          return topLevel(op, pos, c, len);
+          const bool more = topLevel(op, pos, c, len);
+          // Bounded memory on long files: what lies behind is not read again.
+          const uint64_t done = pos + kRecordPrefix + len;
+          if (done - released_ >= kReleaseBlock) {
+            src_.release(released_, done - released_);
+            released_ = done;
+          }
+          return more;
         },
         &stop);
     result_.end_offset = stop;
@@ -348,7 +356,12 @@ class StreamReader {
           problem(withOffset(s, pos, op));
         } else {
           if (o_.verify_data_section_crc && r.data_section_crc != 0) {
-            const uint32_t crc = crc32(0, src_.data(), pos);
+            uint32_t crc = 0;
+            for (uint64_t at = 0; at < pos; at += kReleaseBlock) {
+              const uint64_t len = std::min<uint64_t>(kReleaseBlock, pos - at);
+              crc = crc32(crc, src_.data() + at, len);
+              src_.release(at, len);
+            }
             if (crc != r.data_section_crc) {
               char buf[96];
               std::snprintf(buf, sizeof(buf), "data section CRC 0x%08x, content gives 0x%08x", r.data_section_crc,
@@ -457,6 +470,7 @@ class StreamReader {
   }
 
   const Source& src_;
+  uint64_t released_ = 0;  ///< src_.release() was called for the bytes before this
   StreamVisitor& v_;
   StreamOptions o_;
   StreamResult result_;
@@ -731,6 +745,7 @@ struct LoadedChunk {
   std::vector<uint8_t> buffer;
   uint64_t pending = 0;  // messages of this chunk not yet delivered
   uint64_t bytes = 0;    // decompressed bytes held for them
+  uint64_t file_offset = 0, file_length = 0;  // the chunk record in the file (released when done)
 };
 
 struct PreparedChunk {
@@ -938,6 +953,11 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
       return;
     }
     LoadedChunk& lc = *slots[static_cast<size_t>(slot)];
+    // The chunk's bytes in the file are not needed again once decompressed (uncompressed chunks: once delivered).
+    const bool in_file = prepared.chunk.compression.empty();
+    lc.file_offset = at;
+    lc.file_length = ci.chunk_length;
+    if (!in_file) source_->release(at, ci.chunk_length);
     std::vector<Pending> found;
     Status s = iterateChunkRecords(prepared.chunk, at, prepared.records, /*verify_crc=*/false, [&](const RecordInfo& r) {
       if (r.opcode != static_cast<uint8_t>(Opcode::kMessage)) return;
@@ -948,6 +968,7 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     // A chunk cut short still delivers the messages before the cut; a CRC mismatch delivers nothing.
     if (!s && on_problem) on_problem(s);
     if (found.empty()) {
+      if (in_file) source_->release(at, ci.chunk_length);
       free_slots.push_back(slot);
       return;
     }
@@ -985,6 +1006,7 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
       LoadedChunk& lc = *slots[static_cast<size_t>(p.chunk_slot)];
       if (--lc.pending == 0) {
         held -= lc.bytes;
+        if (lc.bytes == 0) source_->release(lc.file_offset, lc.file_length);
         free_slots.push_back(p.chunk_slot);
       }
     }

@@ -18,6 +18,12 @@ class Source {
   virtual const uint8_t* data() const = 0;
   virtual uint64_t size() const = 0;
   virtual const std::string& name() const = 0;
+  /// A hint: bytes [offset, offset + size) will not be read again soon. Data stays valid (a mapped file re-reads
+  /// what is touched again); readers call it after each chunk so that memory stays bounded on long files.
+  virtual void release(uint64_t offset, uint64_t size) const {
+    (void)offset;
+    (void)size;
+  }
 };
 
 /// A file mapped read-only (the page cache holds it, not the heap).
@@ -28,6 +34,8 @@ class FileSource : public Source {
   const uint8_t* data() const override { return data_; }
   uint64_t size() const override { return size_; }
   const std::string& name() const override { return path_; }
+  /// Drops the whole pages of the range from this process's mapping (MADV_DONTNEED; the page cache keeps them).
+  void release(uint64_t offset, uint64_t size) const override;
 
  private:
   FileSource() = default;
