@@ -19,3 +19,7 @@ max_angular_accel: 2.0     # rad/s^2
 max_angular_decel: 3.0     # rad/s^2
 actuation_threshold: 0.05  # m/s; a linear command below it would not move the chair: sent as an explicit zero
 policy_stamped: false      # true: cmd_vel_policy is geometry_msgs/TwistStamped
+# Stop input (std_msgs/Bool): "" = none. With a topic (e.g. camera/stale from phone_receiver_node), the policy is blocked
+# while it is true, silent for longer than inhibit_timeout, or never heard; re-arming needs a new press once clear.
+inhibit_topic: ""
+inhibit_timeout: 1.0      # s, > 0

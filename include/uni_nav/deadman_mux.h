@@ -39,6 +39,10 @@ struct DeadmanMuxOptions {
   /// m/s, >= 0: a linear command below it does not move the platform, so it is sent as an explicit zero (an
   /// acceleration ramp from rest starts at it); 0 disables.
   double actuation_threshold = 0.05;
+  /// A stop input (e.g. camera/stale): while it reports active, has not been heard within inhibit_timeout, or was
+  /// never heard, policy commands are blocked (a disarm, re-armed only by a new press once it is clear).
+  bool use_inhibit = false;
+  double inhibit_timeout = 1.0;  ///< s by arrival time, > 0
 
   /// Every problem, each naming the parameter; empty when valid.
   std::vector<std::string> validate() const;
@@ -75,6 +79,8 @@ class DeadmanMux {
   void onJoy(double t, const JoyInput& joy);
   /// A policy command arrived at time t (s). A non-finite command disarms and counts as not received.
   void onPolicy(double t, const Twist2D& cmd);
+  /// The stop input reported at time t (s): `active` blocks the policy; `what` names it in reasons ("camera stale").
+  void onInhibit(double t, bool active, const std::string& what);
   /// One output cycle at time t (s): the command to send now.
   MuxOutput update(double t);
 
@@ -94,6 +100,7 @@ class DeadmanMux {
   std::string joyProblem(const JoyInput& joy) const;
   bool stickNeutral() const;
   bool policyFresh(double t) const;
+  std::string inhibitProblem(double t) const;  ///< why the stop input blocks the policy now; empty if it does not
   void handlePress(Latch& latch, bool held, bool needs_policy, double t, const char* name);
 
   DeadmanMuxOptions options_;
@@ -109,6 +116,10 @@ class DeadmanMux {
   bool have_policy_ = false;
   Twist2D last_policy_;
   double last_policy_t_ = 0.0;
+  bool have_inhibit_ = false;
+  bool inhibit_active_ = false;
+  double last_inhibit_t_ = 0.0;
+  std::string inhibit_what_;
   double last_event_t_ = -std::numeric_limits<double>::infinity();
   bool zero_pending_ = false;  ///< a latch was disarmed since the last output cycle
   bool have_output_ = false;

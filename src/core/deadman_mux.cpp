@@ -43,6 +43,7 @@ std::vector<std::string> DeadmanMuxOptions::validate() const {
   positive("max_angular_accel", max_angular_accel);
   positive("max_angular_decel", max_angular_decel);
   non_negative("actuation_threshold", actuation_threshold);
+  positive("inhibit_timeout", inhibit_timeout);
   if (rate > 0.0 && joy_timeout > 0.0 && joy_timeout < 1.0 / rate)
     problems.push_back(format("~joy_timeout (%g s) is shorter than one output cycle (1/~rate = %g s)", joy_timeout,
                               1.0 / rate));
@@ -148,6 +149,15 @@ bool DeadmanMux::policyFresh(double t) const {
   return have_policy_ && t - last_policy_t_ <= options_.policy_timeout;
 }
 
+std::string DeadmanMux::inhibitProblem(double t) const {
+  if (!options_.use_inhibit) return {};
+  if (!have_inhibit_) return "no message on the stop input yet";
+  if (t - last_inhibit_t_ > options_.inhibit_timeout)
+    return format("stop input timeout (%.3f s > %.3f s)", t - last_inhibit_t_, options_.inhibit_timeout);
+  if (inhibit_active_) return inhibit_what_.empty() ? std::string("stop input active") : inhibit_what_;
+  return {};
+}
+
 void DeadmanMux::handlePress(Latch& latch, bool held, bool needs_policy, double t, const char* name) {
   if (!held) {
     if (latch.armed) disarm(latch, format("%s released", name));
@@ -164,6 +174,13 @@ void DeadmanMux::handlePress(Latch& latch, bool held, bool needs_policy, double 
   if (needs_policy && !policyFresh(t)) {
     reason_ = format("press of %s ignored: no fresh policy command (release and press again)", name);
     return;
+  }
+  if (needs_policy) {
+    const std::string blocked = inhibitProblem(t);
+    if (!blocked.empty()) {
+      reason_ = format("press of %s ignored: %s (release and press again)", name, blocked.c_str());
+      return;
+    }
   }
   latch.armed = true;
 }
@@ -187,6 +204,14 @@ void DeadmanMux::onJoy(double t, const JoyInput& joy) {
     handlePress(teleop_, teleop_held, false, t, "teleop button");
   }
   if (policy_.armed && !stickNeutral()) disarm(policy_, "joystick stick moved: teleop pre-empts the policy");
+}
+
+void DeadmanMux::onInhibit(double t, bool active, const std::string& what) {
+  if (!checkClock(t)) return;
+  have_inhibit_ = true;
+  inhibit_active_ = active;
+  last_inhibit_t_ = t;
+  inhibit_what_ = what;
 }
 
 void DeadmanMux::onPolicy(double t, const Twist2D& cmd) {
@@ -218,6 +243,10 @@ MuxOutput DeadmanMux::update(double t) {
     disarm(policy_, have_policy_ ? format("policy command timeout (%.3f s > %.3f s)", out.policy_age,
                                           options_.policy_timeout)
                                  : std::string("no policy command"));
+  }
+  if (policy_.armed) {
+    const std::string blocked = inhibitProblem(t);
+    if (!blocked.empty()) disarm(policy_, blocked);
   }
   out.enable_held = joy_valid_ && last_joy_.buttons[static_cast<size_t>(options_.enable_button)] != 0;
 

@@ -4,6 +4,7 @@
 #include <geometry_msgs/TwistStamped.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Joy.h>
+#include <std_msgs/Bool.h>
 
 #include <cmath>
 #include <memory>
@@ -18,7 +19,8 @@ namespace uni_nav {
 
 class DeadmanMuxNode {
  public:
-  DeadmanMuxNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const DeadmanMuxOptions& options, bool policy_stamped)
+  DeadmanMuxNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const DeadmanMuxOptions& options, bool policy_stamped,
+                 const std::string& inhibit_topic)
       : mux_(options) {
     cmd_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel", 1, /*latch=*/false);
     state_pub_ = pnh.advertise<MuxState>("state", 10);
@@ -29,6 +31,12 @@ class DeadmanMuxNode {
     else
       policy_sub_ =
           nh.subscribe("cmd_vel_policy", 1, &DeadmanMuxNode::onTwist, this, ros::TransportHints().tcpNoDelay());
+    if (options.use_inhibit) {
+      inhibit_sub_ = nh.subscribe(inhibit_topic, 10, &DeadmanMuxNode::onInhibit, this, ros::TransportHints().tcpNoDelay());
+      inhibit_what_ = inhibit_sub_.getTopic() + " true";
+      ROS_INFO("deadman_mux: stop input %s (std_msgs/Bool, true or silent for %.3f s blocks the policy)",
+               inhibit_sub_.getTopic().c_str(), options.inhibit_timeout);
+    }
     updater_.setHardwareID("none");
     updater_.add("deadman mux", this, &DeadmanMuxNode::diagnose);
     timer_ = nh.createTimer(ros::Duration(1.0 / options.rate), &DeadmanMuxNode::onTimer, this);
@@ -53,6 +61,11 @@ class DeadmanMuxNode {
     joy.buttons.assign(msg->buttons.begin(), msg->buttons.end());
     mux_.onJoy(ros::Time::now().toSec(), joy);
     ++joy_count_;
+  }
+
+  void onInhibit(const std_msgs::Bool::ConstPtr& msg) {
+    mux_.onInhibit(ros::Time::now().toSec(), msg->data, inhibit_what_);
+    inhibit_active_ = msg->data;
   }
 
   void onTwist(const geometry_msgs::Twist::ConstPtr& msg) {
@@ -125,12 +138,15 @@ class DeadmanMuxNode {
     stat.addf("max cycle period (s)", "%.4f", max_period_);
     stat.add("joy messages", joy_count_);
     stat.add("policy messages", policy_count_);
+    if (mux_.options().use_inhibit) stat.add("stop input active", inhibit_active_);
   }
 
   DeadmanMux mux_;
   MuxOutput last_;
   ros::Publisher cmd_pub_, state_pub_;
-  ros::Subscriber joy_sub_, policy_sub_;
+  ros::Subscriber joy_sub_, policy_sub_, inhibit_sub_;
+  std::string inhibit_what_;
+  bool inhibit_active_ = false;
   ros::Timer timer_;
   diagnostic_updater::Updater updater_;
   std::string logged_key_;
@@ -167,13 +183,17 @@ int main(int argc, char** argv) {
   params.get("max_angular_decel", o.max_angular_decel);
   params.get("actuation_threshold", o.actuation_threshold);
   params.get("policy_stamped", policy_stamped);
+  std::string inhibit_topic;
+  params.get("inhibit_topic", inhibit_topic);
+  params.get("inhibit_timeout", o.inhibit_timeout);
+  o.use_inhibit = !inhibit_topic.empty();
   params.allow("diagnostic_period");
   auto problems = params.problems();
   const auto invalid = o.validate();
   problems.insert(problems.end(), invalid.begin(), invalid.end());
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
 
-  uni_nav::DeadmanMuxNode node(nh, pnh, o, policy_stamped);
+  uni_nav::DeadmanMuxNode node(nh, pnh, o, policy_stamped, inhibit_topic);
   uni_nav::spinWithSafeShutdown([&node] { node.publishZero(); });
   return 0;
 }

@@ -57,6 +57,9 @@ TEST(DeadmanMuxOptions, InvalidValuesAreNamed) {
   o.joy_timeout = 0.0;
   expect_problem(o, "~joy_timeout");
   o = {};
+  o.inhibit_timeout = 0.0;
+  expect_problem(o, "~inhibit_timeout");
+  o = {};
   o.policy_timeout = -1.0;
   expect_problem(o, "~policy_timeout");
   o = {};
@@ -176,6 +179,73 @@ TEST(DeadmanMux, PolicyTimeoutDisarmsAndANewPressIsNeeded) {
   for (int i = 0; i < 20; ++i) EXPECT_TRUE(sim.step(true).cmd.isZero());
   sim.step(false);
   EXPECT_FALSE(sim.step(true).cmd.isZero());
+}
+
+DeadmanMuxOptions withInhibit() {
+  DeadmanMuxOptions o;
+  o.use_inhibit = true;
+  o.inhibit_timeout = 0.5;
+  return o;
+}
+
+TEST(DeadmanMux, StopInputNeverHeardBlocksThePolicy) {
+  MuxSim sim(withInhibit());
+  sim.step(false);
+  const auto out = sim.step(true);
+  EXPECT_TRUE(out.cmd.isZero());
+  EXPECT_NE(out.reason.find("no message on the stop input"), std::string::npos) << out.reason;
+  // It starts reporting clear: the consumed press does not count, a new one arms.
+  for (int i = 0; i < 5; ++i) {
+    sim.mux.onInhibit(sim.t + 0.002, false, "camera/stale true");
+    EXPECT_TRUE(sim.step(true).cmd.isZero());
+  }
+  sim.mux.onInhibit(sim.t + 0.002, false, "camera/stale true");
+  sim.step(false);
+  sim.mux.onInhibit(sim.t + 0.002, false, "camera/stale true");
+  EXPECT_FALSE(sim.step(true).cmd.isZero());
+}
+
+TEST(DeadmanMux, StopInputActiveDisarmsOnTheNextCycleAndNeedsANewPress) {
+  MuxSim sim(withInhibit());
+  auto clear = [&sim] { sim.mux.onInhibit(sim.t + 0.002, false, "camera/stale true"); };
+  clear();
+  sim.step(false);
+  for (int i = 0; i < 5; ++i) {
+    clear();
+    EXPECT_FALSE(sim.step(true).cmd.isZero());
+  }
+  sim.mux.onInhibit(sim.t + 0.002, true, "camera/stale true");
+  auto out = sim.step(true);
+  EXPECT_TRUE(out.cmd.isZero());
+  EXPECT_EQ(out.source, MuxSource::kNone);
+  EXPECT_NE(out.reason.find("camera/stale true"), std::string::npos) << out.reason;
+  // Clear again while the button stays held: still zero until released and pressed.
+  for (int i = 0; i < 5; ++i) {
+    clear();
+    EXPECT_TRUE(sim.step(true).cmd.isZero());
+  }
+  clear();
+  sim.step(false);
+  clear();
+  EXPECT_FALSE(sim.step(true).cmd.isZero());
+}
+
+TEST(DeadmanMux, SilentStopInputTimesOut) {
+  MuxSim sim(withInhibit());
+  sim.mux.onInhibit(sim.t + 0.002, false, "camera/stale true");
+  sim.step(false);
+  sim.mux.onInhibit(sim.t + 0.002, false, "camera/stale true");
+  EXPECT_FALSE(sim.step(true).cmd.isZero());
+  // The receiver dies: no more messages. Zero once 0.5 s have passed, not before.
+  int cycles = 0;
+  MuxOutput out;
+  do {
+    out = sim.step(true);
+    ++cycles;
+  } while (!out.cmd.isZero() && cycles < 100);
+  EXPECT_GE(cycles, 9);
+  EXPECT_LE(cycles, 11);
+  EXPECT_NE(out.reason.find("stop input timeout"), std::string::npos) << out.reason;
 }
 
 TEST(DeadmanMux, PressWithoutFreshPolicyIsConsumed) {
