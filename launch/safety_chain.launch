@@ -11,6 +11,7 @@
   <arg name="controller_mode" default="geometric" doc="geometric | reference"/>
   <arg name="waypoints_topic" default="waypoints" doc="uni_nav/Waypoints from the policy"/>
   <arg name="cmd_vel_topic" default="cmd_vel" doc="geometry_msgs/Twist to the chair's controller"/>
+  <arg name="stop_topic" default="" doc="std_msgs/Bool stop input of the mux (e.g. camera/stale from phone_receiver_node); empty = none"/>
   <arg name="output" default="log" doc="screen | log"/>
 
   <node if="$(arg use_joystick)" pkg="uni_nav" type="joystick_node" name="joystick" output="$(arg output)">
@@ -27,6 +28,7 @@
 
   <node pkg="uni_nav" type="deadman_mux_node" name="deadman_mux" output="$(arg output)" required="true">
     <rosparam command="load" file="$(arg mux_config)"/>
+    <param name="inhibit_topic" value="$(arg stop_topic)"/>
     <remap from="cmd_vel" to="$(arg cmd_vel_topic)"/>
   </node>
 </launch>

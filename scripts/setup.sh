@@ -28,6 +28,7 @@ PACKAGES=(
   librostest-dev python3-rostest
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libzstd-dev liblz4-dev zlib1g-dev libprotobuf-dev nlohmann-json3-dev libyaml-cpp-dev libopencv-dev
+  libssl-dev libjpeg-dev
   procps
 )
 

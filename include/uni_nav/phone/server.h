@@ -1,0 +1,121 @@
+// The laptop side of the phone RGB stream: a single-threaded, poll(2)-based TCP server with non-blocking sockets.
+//
+// Threading: nothing runs in the background. The owner calls poll(timeout_ms) in a loop on one thread (the node's
+// receiver thread); callbacks (on_frame, on_log) run inside poll() on that thread and must not throw. stats() may be
+// called from any thread. Put frames into a LatestFrame slot in on_frame to hand them to another thread.
+//
+// Policies (docs/phone-protocol.md):
+// - At most one active source: the one authenticated connection whose frames are delivered. A client that
+//   authenticates while a source is active gets BYE(busy) and is closed, unless the active source has sent nothing
+//   for takeover_silence_ns: then it is presumed dead (half-open) and the newcomer replaces it (BYE(replaced)).
+// - At most max_pending unauthenticated connections at once; more are closed on accept. Before authentication
+//   the parser limit is kHandshakeMaxPayload, so an unauthenticated peer makes the server buffer at most ~300 bytes.
+// - Timeouts: handshake_timeout_ns from accept to a verified AUTH; idle_timeout_ns without a complete message from
+//   the source (PINGs every ping_interval_ns make a live phone answer with PONGs, so a silent or half-open phone,
+//   or one stuck mid-frame, times out). A peer that does not read (our output over max_send_buffer) is closed.
+// - Errors close the connection with a BYE naming the reason; frames are delivered only after their tag and
+//   sequence number verify.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "uni_nav/phone/clock_sync.h"
+#include "uni_nav/phone/protocol.h"
+#include "uni_nav/phone/status.h"
+
+namespace uni_nav {
+namespace phone {
+
+enum class LogLevel { kDebug, kInfo, kWarn, kError };
+
+/// An authenticated frame, as delivered.
+struct ReceivedFrame {
+  Frame frame;
+  int64_t receive_time_ns = 0;  ///< laptop monotonic clock, when its last byte was read
+  bool clock_synced = false;    ///< whether the fields below come from a clock offset estimate
+  int64_t capture_time_laptop_ns = 0;  ///< capture time on the laptop clock (receive_time_ns when not synced)
+  int64_t clock_uncertainty_ns = 0;
+  std::string peer;       ///< "192.168.1.5:53211"
+  std::string client_id;  ///< from AUTH
+  uint64_t session = 0;   ///< increments with every authenticated session
+};
+
+struct ServerOptions {
+  std::string bind_address = "0.0.0.0";  ///< numeric IPv4 or IPv6 address
+  uint16_t port = 0;                      ///< 0: an ephemeral port (see Server::port())
+  std::vector<uint8_t> key;               ///< pre-shared key, >= kMinKeySize bytes
+  std::string server_id = "uni_nav";
+  uint32_t max_payload = kDefaultMaxPayload;  ///< largest FRAME payload accepted
+  int64_t handshake_timeout_ns = 3'000'000'000;
+  int64_t idle_timeout_ns = 3'000'000'000;
+  int64_t ping_interval_ns = 250'000'000;
+  int64_t takeover_silence_ns = 1'000'000'000;
+  size_t max_pending = 4;
+  size_t max_send_buffer = 64 * 1024;
+  int64_t linger_ns = 200'000'000;  ///< after a BYE, how long to wait for the peer to close
+  ClockSync::Options clock_sync;
+  /// Laptop monotonic clock (ns); default CLOCK_MONOTONIC. Tests may inject another.
+  std::function<int64_t()> clock;
+  std::function<void(ReceivedFrame&&)> on_frame;
+  std::function<void(LogLevel, const std::string&)> on_log;
+};
+
+struct ServerStats {
+  uint64_t connections = 0;          ///< accepted TCP connections
+  uint64_t rejected_pending = 0;     ///< closed on accept: too many unauthenticated connections
+  uint64_t sessions = 0;             ///< authenticated sessions that became the source
+  uint64_t busy_rejections = 0;      ///< authenticated while another source was active
+  uint64_t takeovers = 0;            ///< a silent source replaced by a new one
+  uint64_t disconnects = 0;          ///< sources that went away (any reason)
+  uint64_t auth_failures = 0;        ///< wrong AUTH proofs
+  uint64_t timeouts = 0;             ///< handshake, idle and send-stall timeouts
+  uint64_t frames = 0;               ///< frames delivered
+  uint64_t frame_bytes = 0;          ///< JPEG bytes delivered
+  uint64_t bytes_received = 0;       ///< all bytes read from all sockets
+  uint64_t pings_sent = 0;
+  uint64_t pongs = 0;                ///< valid PONGs used for clock sync
+  uint64_t clock_samples_rejected = 0;
+  std::map<StatusCode, uint64_t> protocol_errors;  ///< connections closed for a protocol error, by reason
+  double fps = 0;                    ///< frames delivered per second over the last 2 s
+  bool source_active = false;
+  std::string source_peer;
+  std::string source_id;
+  bool clock_valid = false;
+  int64_t clock_offset_ns = 0;       ///< phone - laptop
+  int64_t clock_uncertainty_ns = 0;
+  size_t clock_samples = 0;
+};
+
+class Server {
+ public:
+  explicit Server(ServerOptions options);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  /// Binds and listens (kInvalidArgument for a bad address or key, kIoError when bind fails).
+  Status start();
+  /// The bound port (the chosen one when options.port was 0); 0 before start().
+  uint16_t port() const;
+  /// Waits up to timeout_ms (less when a timer is due) for socket activity, then handles it: accepts, reads,
+  /// delivers frames, sends PINGs, enforces timeouts. Never blocks on a peer. Returns an error only when the
+  /// listening socket fails; per-connection problems are logged, counted and close that connection.
+  Status poll(int timeout_ms);
+  /// Closes every connection (BYE(shutdown)) and the listening socket.
+  void stop();
+  /// A snapshot (thread-safe).
+  ServerStats stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace phone
+}  // namespace uni_nav

@@ -1,0 +1,275 @@
+// uni_phone_sim: plays the phone. Streams the RGB frames (original JPEG bytes) and intrinsics of an MCAP recording
+// over the phone protocol (docs/phone-protocol.md) to phone_receiver_node, in real time, answering the receiver's
+// clock pings from a simulated phone clock (offset, jitter). `uni_phone_sim --help`.
+#include <time.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "uni_nav/phone/camera_model.h"
+#include "uni_nav/phone/client.h"
+#include "uni_nav/phone/jpeg.h"
+#include "uni_nav/recording/profile.h"
+#include "uni_nav/recording/reader.h"
+
+namespace {
+
+namespace phone = uni_nav::phone;
+namespace recording = uni_nav::recording;
+
+constexpr int kExitOk = 0, kExitFailure = 1, kExitUsage = 64;
+
+const char* kUsage = R"(uni_phone_sim: stream an MCAP recording's RGB frames to phone_receiver_node as the phone would
+
+usage: uni_phone_sim RECORDING.mcap --key-file FILE [options]
+
+Reads the recording's RGB stream (JPEG) and its intrinsics through the recording profile and sends each frame over
+the phone protocol (TCP, HMAC-SHA256 authenticated) at the recording's pace, with the capture time on a simulated
+phone monotonic clock (this machine's CLOCK_MONOTONIC + --clock-offset, each reading with Gaussian --jitter-ms).
+The receiver's clock pings are answered from that clock, so it can estimate the offset. On a lost connection it
+reconnects with backoff and goes on with the frame due then.
+
+options:
+  --key-file FILE       pre-shared key (hex or raw bytes, as the receiver's ~key_file)          (required)
+  --host HOST           receiver address                                                       (default 127.0.0.1)
+  --port N              receiver port                                                          (default 5600)
+  --rate R              playback speed factor                                                  (default 1)
+  --start S             seconds into the recording                                             (default 0)
+  --duration S          seconds to play (0: to the end)                                        (default 0)
+  --loop                start again at the end
+  --frames N            stop after N frames (0: no limit)                                      (default 0)
+  --clock-offset S      phone clock - this machine's monotonic clock, seconds                  (default 1000)
+  --jitter-ms J         standard deviation of every phone clock reading, ms                    (default 0)
+  --profile P           auto | default | a recording profile YAML                              (default auto)
+  --no-intrinsics       send frames without intrinsics (the receiver then needs a calibration)
+  --client-id ID        sent in AUTH                                                           (default uni_phone_sim)
+  --seed N              jitter random seed                                                     (default 1)
+  --quiet               no progress line
+  --help                this text
+
+Exit status: 0 done, 1 failure (unreadable recording, no RGB stream, bad key file), 64 usage.
+)";
+
+volatile std::sig_atomic_t g_stop = 0;
+void onSignal(int) { g_stop = 1; }
+
+int64_t monoNs() {
+  timespec ts;
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+bool parseDouble(const std::string& s, double* out) {
+  char* end = nullptr;
+  *out = std::strtod(s.c_str(), &end);
+  return end != s.c_str() && *end == '\0' && std::isfinite(*out);
+}
+
+int usage(const std::string& error) {
+  std::fprintf(stderr, "uni_phone_sim: %s\n(see uni_phone_sim --help)\n", error.c_str());
+  return kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string file, key_file, host = "127.0.0.1", profile_arg = "auto", client_id = "uni_phone_sim";
+  double port = 5600, rate = 1.0, start = 0.0, duration = 0.0, frames_limit = 0, offset_s = 1000.0, jitter_ms = 0.0;
+  double seed = 1;
+  bool loop = false, intrinsics = true, quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.rfind("__", 0) == 0) continue;  // ROS remapping arguments (started by roslaunch / rostest)
+    auto value = [&](double* out) {
+      if (i + 1 >= argc) return false;
+      return parseDouble(argv[++i], out);
+    };
+    auto text = [&](std::string* out) {
+      if (i + 1 >= argc) return false;
+      *out = argv[++i];
+      return true;
+    };
+    bool ok = true;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return kExitOk;
+    } else if (a == "--key-file") ok = text(&key_file);
+    else if (a == "--host") ok = text(&host);
+    else if (a == "--port") ok = value(&port) && port >= 1 && port <= 65535 && port == std::floor(port);
+    else if (a == "--rate") ok = value(&rate) && rate > 0;
+    else if (a == "--start") ok = value(&start) && start >= 0;
+    else if (a == "--duration") ok = value(&duration) && duration >= 0;
+    else if (a == "--frames") ok = value(&frames_limit) && frames_limit >= 0;
+    else if (a == "--clock-offset") ok = value(&offset_s);
+    else if (a == "--jitter-ms") ok = value(&jitter_ms) && jitter_ms >= 0;
+    else if (a == "--profile") ok = text(&profile_arg);
+    else if (a == "--client-id") ok = text(&client_id);
+    else if (a == "--seed") ok = value(&seed);
+    else if (a == "--loop") loop = true;
+    else if (a == "--no-intrinsics") intrinsics = false;
+    else if (a == "--quiet") quiet = true;
+    else if (a.rfind("--", 0) == 0) return usage("unknown option " + a);
+    else if (file.empty()) file = a;
+    else return usage("more than one recording given");
+    if (!ok) return usage("bad or missing value for " + a);
+  }
+  if (file.empty()) return usage("no recording given");
+  if (key_file.empty()) return usage("--key-file is required");
+  std::vector<uint8_t> key;
+  {
+    const phone::Status s = phone::loadKeyFile(key_file, &key);
+    if (!s) {
+      std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
+      return kExitFailure;
+    }
+  }
+  recording::RecordingProfile profile = recording::defaultProfile();
+  if (profile_arg != "auto" && profile_arg != "default") {
+    const auto s = recording::loadProfile(profile_arg, &profile);
+    if (!s) {
+      std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
+      return kExitFailure;
+    }
+  }
+  recording::RecordingReader reader;
+  {
+    const auto s = reader.open(file, profile);
+    if (!s) {
+      std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
+      return kExitFailure;
+    }
+    if (!reader.binding(recording::Stream::kRgb)) {
+      std::fprintf(stderr, "uni_phone_sim: %s: no RGB stream in profile '%s'\n", file.c_str(), profile.name.c_str());
+      return kExitFailure;
+    }
+  }
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  std::signal(SIGPIPE, SIG_IGN);
+
+  const int64_t offset_ns = static_cast<int64_t>(std::llround(offset_s * 1e9));
+  std::mt19937_64 rng(static_cast<uint64_t>(seed));
+  std::normal_distribution<double> noise(0.0, jitter_ms * 1e6);
+  auto phone_clock = [&]() -> int64_t {
+    const double j = jitter_ms > 0 ? noise(rng) : 0.0;
+    return monoNs() + offset_ns + static_cast<int64_t>(std::llround(j));
+  };
+  phone::ClientOptions co;
+  co.host = host;
+  co.port = static_cast<uint16_t>(port);
+  co.key = key;
+  co.client_id = client_id;
+  co.clock = phone_clock;
+  phone::Client client(co);
+
+  uint64_t sent = 0, reconnects = 0, skipped = 0;
+  double backoff = 0.2;
+  auto ensure_connected = [&]() {
+    while (!client.connected() && !g_stop) {
+      const phone::Status s = client.connect();
+      if (s) {
+        if (!quiet) std::fprintf(stderr, "uni_phone_sim: connected to %s:%d\n", host.c_str(), static_cast<int>(port));
+        backoff = 0.2;
+        return true;
+      }
+      ++reconnects;
+      std::fprintf(stderr, "uni_phone_sim: %s:%d: %s; retrying in %.1f s\n", host.c_str(), static_cast<int>(port),
+                   s.describe().c_str(), backoff);
+      std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
+      backoff = std::min(5.0, backoff * 2.0);
+      return false;
+    }
+    return client.connected();
+  };
+
+  const recording::RecordingInfo& info = reader.info();
+  recording::ReadOptions ro;
+  ro.streams = {recording::Stream::kRgb, recording::Stream::kRgbCalibration};
+  ro.start = info.start_log_time + static_cast<uint64_t>(std::llround(start * 1e9));
+  if (duration > 0) ro.end = ro.start + static_cast<uint64_t>(std::llround(duration * 1e9));
+  phone::FrameInfo fi;
+  bool have_calibration = false;
+  uni_nav::mcap::CameraCalibration calibration;
+  int last_progress = -1;
+  do {
+    int64_t wall0 = 0;
+    uint64_t log0 = 0;
+    const auto s = reader.read(ro, [&](const recording::Sample& smp) {
+      if (g_stop || (frames_limit > 0 && sent >= frames_limit)) return false;
+      if (const auto* c = smp.calibration()) {
+        calibration = *c;
+        have_calibration = true;
+        return true;
+      }
+      const auto* img = smp.rgb();
+      if (!img) return true;
+      if (wall0 == 0) {
+        wall0 = monoNs();
+        log0 = smp.log_time;
+      }
+      const int64_t due = wall0 + static_cast<int64_t>((smp.log_time - log0) / rate);
+      // Wait for the frame's time, answering pings meanwhile.
+      while (!g_stop) {
+        const int64_t left = due - monoNs();
+        if (left <= 0) break;
+        if (client.connected()) {
+          const phone::Status ss = client.service(static_cast<int>(std::min<int64_t>(left / 1000000 + 1, 20)));
+          if (!ss) std::fprintf(stderr, "uni_phone_sim: connection lost: %s\n", ss.describe().c_str());
+        } else {
+          std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<int64_t>(left, 20000000)));
+        }
+      }
+      if (!ensure_connected()) {
+        ++skipped;
+        return true;
+      }
+      fi = phone::FrameInfo();
+      fi.capture_time_ns = static_cast<uint64_t>(phone_clock());
+      int w = 0, h = 0;
+      if (phone::readJpegSize(img->data.data(), img->data.size(), &w, &h)) {
+        fi.width = static_cast<uint32_t>(w);
+        fi.height = static_cast<uint32_t>(h);
+      }
+      if (intrinsics && have_calibration && calibration.K[0] > 0) {
+        phone::CameraModel m = phone::modelFromIntrinsics(static_cast<int>(calibration.width),
+                                                          static_cast<int>(calibration.height), calibration.K[0],
+                                                          calibration.K[4], calibration.K[2], calibration.K[5]);
+        if (w > 0 && (m.width != w || m.height != h)) m = m.scaledTo(w, h);
+        fi.has_intrinsics = true;
+        fi.intrinsics = {m.K[0], m.K[4], m.K[2], m.K[5]};
+      }
+      const phone::Status fs = client.sendFrame(fi, img->data.data(), img->data.size());
+      if (!fs) {
+        std::fprintf(stderr, "uni_phone_sim: frame not sent: %s\n", fs.describe().c_str());
+        client.abort();
+        ++skipped;
+        return true;
+      }
+      ++sent;
+      const int pct = info.end_log_time > info.start_log_time
+                          ? static_cast<int>(100.0 * (smp.log_time - info.start_log_time) /
+                                             (info.end_log_time - info.start_log_time))
+                          : 0;
+      if (!quiet && pct / 10 != last_progress / 10) {
+        last_progress = pct;
+        std::fprintf(stderr, "uni_phone_sim: %" PRIu64 " frames sent (%d %% of the recording)\n", sent, pct);
+      }
+      return true;
+    });
+    if (!s) std::fprintf(stderr, "uni_phone_sim: %s: %s\n", file.c_str(), s.describe().c_str());
+  } while (loop && !g_stop && !(frames_limit > 0 && sent >= frames_limit));
+  if (client.connected()) client.close();
+  std::fprintf(stderr, "uni_phone_sim: done: %" PRIu64 " frames sent, %" PRIu64 " skipped (not connected), %" PRIu64
+               " reconnect attempts, %" PRIu64 " pings answered\n",
+               sent, skipped, reconnects, client.pingsAnswered());
+  return kExitOk;
+}
