@@ -285,10 +285,19 @@ if(CATKIN_ENABLE_TESTING)
     add_rostest(test/rostest/replay_recording.test DEPENDENCIES mcap_replay_node sample_recording)
     set_tests_properties(_ctest_uni_nav_rostest_test_rostest_replay_recording.test PROPERTIES
                          ENVIRONMENT "UNI_NAV_SAMPLE_RECORDING=${UNI_NAV_SAMPLE}")
+    # The phone stream: uni_phone_sim and a Python client (test/rostest/phone_clients.py) against the real receiver;
+    # the OpenCV MJPEG-over-HTTP source.
+    foreach(t phone_stream phone_opencv)
+      add_rostest(test/rostest/${t}.test DEPENDENCIES phone_receiver_node uni_phone_sim deadman_mux_node
+                  mcap_to_bag uni_mcap sample_recording)
+      set_tests_properties(_ctest_uni_nav_rostest_test_rostest_${t}.test PROPERTIES
+                           ENVIRONMENT "UNI_NAV_SAMPLE_RECORDING=${UNI_NAV_SAMPLE}")
+    endforeach()
   endif()
 
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
-  list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test)
+  list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test
+       test/rostest/phone_stream.test test/rostest/phone_opencv.test)
   foreach(t ${UNI_NAV_ROSTESTS})
     add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node)
   endforeach()

@@ -11,7 +11,7 @@ calibration_file: ""      # camera_calibration YAML; else the phone's intrinsics
 stale_timeout: 0.5        # s without a published frame -> camera/stale true, diagnostics ERROR
 stale_rate: 10.0          # Hz, camera/stale and diagnostics
 handshake_timeout: 3.0    # s from connect to authenticated
-idle_timeout: 2.0         # s without a complete message from the phone (stalled, half-open) -> disconnect
+idle_timeout: 3.0         # s without a complete message from the phone (stalled, half-open) -> disconnect
 ping_interval: 0.25       # s between clock-sync pings
 takeover_silence: 1.0     # s a silent source must be quiet before a new phone may replace it
 open_timeout: 5.0         # opencv: open / read timeout, s

@@ -26,10 +26,11 @@ def main(paths):
         print("measured by the rostests:")
     for kind, rs in sorted(by_kind.items()):
         parts = []
-        for key in ("latency_ms", "cycles", "joy_per_2s"):
+        for key in ("latency_ms", "cycles", "joy_per_2s", "error_ms"):
             vals = [r[key] for r in rs if key in r]
             if vals:
-                parts.append("%s median %.1f max %.1f" % (key, statistics.median(vals), max(vals)))
+                fmt = "%s median %.2f max %.2f" if key == "error_ms" else "%s median %.1f max %.1f"
+                parts.append(fmt % (key, statistics.median(vals), max(vals)))
         print("  %-26s n=%-3d %s" % (kind, len(rs), ", ".join(parts)))
     return 0
 

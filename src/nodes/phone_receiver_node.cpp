@@ -61,7 +61,7 @@ struct ReceiverOptions {
   double stale_timeout = 0.5;
   double stale_rate = 10.0;
   double handshake_timeout = 3.0;
-  double idle_timeout = 2.0;
+  double idle_timeout = 3.0;
   double ping_interval = 0.25;
   double takeover_silence = 1.0;
   double open_timeout = 5.0;  ///< opencv: open / read timeouts
@@ -234,19 +234,26 @@ class PhoneReceiverNode {
     } else if (compressed_pub_.getNumSubscribers() > 0) {
       cv::imencode(".jpg", it.bgr, c.data, {cv::IMWRITE_JPEG_QUALITY, o_.jpeg_quality});
     }
-    // The full-size frame: from the phone's header, else from the JPEG header.
+    // A phone frame is published only if its JPEG is good: the header always, the whole image when it is decoded
+    // (someone subscribes to camera/image_raw). A bad frame publishes nothing, so camera/stale sees no frame.
     int full_w = static_cast<int>(it.info.width), full_h = static_cast<int>(it.info.height);
-    if (!opencv && (full_w <= 0 || full_h <= 0)) {
-      if (!phone::readJpegSize(c.data.data(), c.data.size(), &full_w, &full_h)) {
-        full_w = full_h = 0;
+    if (!opencv) {
+      int jw = 0, jh = 0;
+      const phone::Status hs = phone::readJpegSize(c.data.data(), c.data.size(), &jw, &jh);
+      if (!hs) {
+        decodeError(it, hs);
+        return;
+      }
+      if (full_w <= 0 || full_h <= 0) {
+        full_w = jw;
+        full_h = jh;
       }
     }
-    if (!c.data.empty()) compressed_pub_.publish(c);
     int out_w = (full_w + o_.decode_scale - 1) / o_.decode_scale;
     int out_h = (full_h + o_.decode_scale - 1) / o_.decode_scale;
     bool decoded = false;
+    sensor_msgs::Image img;
     if (raw_pub_.getNumSubscribers() > 0) {
-      sensor_msgs::Image img;
       img.header = c.header;
       img.encoding = "bgr8";
       if (opencv) {
@@ -262,25 +269,22 @@ class PhoneReceiverNode {
         phone::JpegDecodeOptions jo;
         jo.scale_denom = o_.decode_scale;
         phone::Image bgr;
-        const phone::Status s = phone::decodeJpeg(c.data.empty() ? nullptr : c.data.data(), c.data.size(), jo, &bgr);
+        const phone::Status s = phone::decodeJpeg(c.data.data(), c.data.size(), jo, &bgr);
         if (!s) {
-          std::lock_guard<std::mutex> lock(mutex_);
-          ++decode_errors_;
-          last_decode_error_ = s.describe();
-          ROS_WARN_THROTTLE(5.0, "phone_receiver: frame %lu does not decode: %s",
-                            static_cast<unsigned long>(it.info.seq), s.describe().c_str());
-        } else {
-          img.width = static_cast<uint32_t>(bgr.width);
-          img.height = static_cast<uint32_t>(bgr.height);
-          img.step = static_cast<uint32_t>(bgr.step);
-          img.data = std::move(bgr.data);
-          out_w = bgr.width;
-          out_h = bgr.height;
-          decoded = true;
+          decodeError(it, s);
+          return;
         }
+        img.width = static_cast<uint32_t>(bgr.width);
+        img.height = static_cast<uint32_t>(bgr.height);
+        img.step = static_cast<uint32_t>(bgr.step);
+        img.data = std::move(bgr.data);
+        out_w = bgr.width;
+        out_h = bgr.height;
+        decoded = true;
       }
-      if (decoded) raw_pub_.publish(img);
     }
+    if (!c.data.empty()) compressed_pub_.publish(c);
+    if (decoded) raw_pub_.publish(img);
     // camera_info describes camera/image_raw (the decode scale applied).
     phone::CameraModel model;
     if (file_model_.calibrated()) {
@@ -324,6 +328,14 @@ class PhoneReceiverNode {
     calibration_ = model.source;
     clock_synced_ = it.clock_synced;
     last_size_ = std::to_string(out_w) + "x" + std::to_string(out_h);
+  }
+
+  void decodeError(const Item& it, const phone::Status& s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++decode_errors_;
+    last_decode_error_ = s.describe();
+    ROS_WARN_THROTTLE(5.0, "phone_receiver: frame %lu not published: its JPEG does not decode: %s",
+                      static_cast<unsigned long>(it.info.seq), s.describe().c_str());
   }
 
   void onWatchdog(const ros::WallTimerEvent&) {

@@ -371,6 +371,13 @@ int main(int argc, char** argv) {
   }
 
   std::printf("%s -> %s: %" PRIu64 " messages on %zu topics\n", in.c_str(), out.c_str(), written, stats.size());
+  if (written == 0 && (opt.count("start") || opt.count("end")) && reader.summary().has_statistics) {
+    const auto& st = reader.summary().statistics;
+    std::fprintf(stderr,
+                 "mcap_to_bag: warning: no message in the time range; the recording spans %.9f .. %.9f s on its "
+                 "clock (--start/--end are times on that clock, not offsets from its start)\n",
+                 st.message_start_time * 1e-9, st.message_end_time * 1e-9);
+  }
   std::printf("  %-36s %-28s %-30s %9s %9s\n", "topic", "MCAP schema", "ROS type", "in", "written");
   uint64_t failed = 0;
   for (const auto& kv : stats) {

@@ -36,7 +36,7 @@ Reads the recording's RGB stream (JPEG) and its intrinsics through the recording
 the phone protocol (TCP, HMAC-SHA256 authenticated) at the recording's pace, with the capture time on a simulated
 phone monotonic clock (this machine's CLOCK_MONOTONIC + --clock-offset, each reading with Gaussian --jitter-ms).
 The receiver's clock pings are answered from that clock, so it can estimate the offset. On a lost connection it
-reconnects with backoff and goes on with the frame due then.
+reconnects with backoff and goes on with the frame due then (the frames in between are skipped).
 
 options:
   --key-file FILE       pre-shared key (hex or raw bytes, as the receiver's ~key_file)          (required)
@@ -159,9 +159,12 @@ int main(int argc, char** argv) {
   const int64_t offset_ns = static_cast<int64_t>(std::llround(offset_s * 1e9));
   std::mt19937_64 rng(static_cast<uint64_t>(seed));
   std::normal_distribution<double> noise(0.0, jitter_ms * 1e6);
+  // Each reading is off by Gaussian jitter, but the clock stays monotonic (as a phone's is): never below the last one.
+  int64_t last_reading = 0;
   auto phone_clock = [&]() -> int64_t {
     const double j = jitter_ms > 0 ? noise(rng) : 0.0;
-    return monoNs() + offset_ns + static_cast<int64_t>(std::llround(j));
+    last_reading = std::max(last_reading + 1, monoNs() + offset_ns + static_cast<int64_t>(std::llround(j)));
+    return last_reading;
   };
   phone::ClientOptions co;
   co.host = host;
@@ -171,7 +174,7 @@ int main(int argc, char** argv) {
   co.clock = phone_clock;
   phone::Client client(co);
 
-  uint64_t sent = 0, reconnects = 0, skipped = 0;
+  uint64_t sent = 0, reconnects = 0, skipped = 0;  // skipped: not connected, or overdue after a reconnect
   double backoff = 0.2;
   auto ensure_connected = [&]() {
     while (!client.connected() && !g_stop) {
@@ -228,7 +231,8 @@ int main(int argc, char** argv) {
           std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<int64_t>(left, 20000000)));
         }
       }
-      if (!ensure_connected()) {
+      // Frames whose time passed while (re)connecting are skipped, not sent in a burst: a camera does not queue.
+      if (!ensure_connected() || monoNs() - due > static_cast<int64_t>(50e6)) {
         ++skipped;
         return true;
       }
@@ -268,7 +272,7 @@ int main(int argc, char** argv) {
     if (!s) std::fprintf(stderr, "uni_phone_sim: %s: %s\n", file.c_str(), s.describe().c_str());
   } while (loop && !g_stop && !(frames_limit > 0 && sent >= frames_limit));
   if (client.connected()) client.close();
-  std::fprintf(stderr, "uni_phone_sim: done: %" PRIu64 " frames sent, %" PRIu64 " skipped (not connected), %" PRIu64
+  std::fprintf(stderr, "uni_phone_sim: done: %" PRIu64 " frames sent, %" PRIu64 " skipped (not connected / overdue), %" PRIu64
                " reconnect attempts, %" PRIu64 " pings answered\n",
                sent, skipped, reconnects, client.pingsAnswered());
   return kExitOk;

@@ -113,6 +113,17 @@ class ChainRecorder:
         return max((y.wall - x.wall for x, y in zip(c, c[1:])), default=float("inf"))
 
 
+def wait_for(pred, timeout, step=0.02):
+    """Polls pred() until it returns something true or timeout (s) passes; returns its last value."""
+    deadline = time.time() + timeout
+    while time.time() < deadline and not rospy.is_shutdown():
+        v = pred()
+        if v:
+            return v
+        time.sleep(step)
+    return pred()
+
+
 def record_measurement(kind, **values):
     """Appends one measurement to $UNI_NAV_MEASUREMENTS (JSON lines) if set, and logs it."""
     values["kind"] = kind
