@@ -1,6 +1,7 @@
 // Encoders for the typed structs of typed.h: protobuf (DynamicMessage over the Foxglove descriptors of
 // foxglove_schemas.cpp), JSON (nlohmann, Foxglove field names) and ros1 (sensor_msgs/Imu, serialised by hand).
 #include "uni_nav/mcap/encode.h"
+#include "uni_nav/mcap/wire.h"
 
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/descriptor.pb.h>
@@ -26,40 +27,7 @@ using Json = nlohmann::ordered_json;
 // Checks shared by the encodings
 
 bool validUtf8(const std::string& s) {
-  size_t i = 0;
-  const size_t n = s.size();
-  while (i < n) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    size_t len = 0;
-    uint32_t cp = 0;
-    if (c < 0x80) {
-      ++i;
-      continue;
-    } else if ((c & 0xE0) == 0xC0) {
-      len = 2;
-      cp = c & 0x1F;
-    } else if ((c & 0xF0) == 0xE0) {
-      len = 3;
-      cp = c & 0x0F;
-    } else if ((c & 0xF8) == 0xF0) {
-      len = 4;
-      cp = c & 0x07;
-    } else {
-      return false;
-    }
-    if (i + len > n) return false;
-    for (size_t k = 1; k < len; ++k) {
-      const auto cc = static_cast<unsigned char>(s[i + k]);
-      if ((cc & 0xC0) != 0x80) return false;
-      cp = (cp << 6) | (cc & 0x3F);
-    }
-    // Overlong forms, surrogates and values above U+10FFFF are not UTF-8.
-    if ((len == 2 && cp < 0x80) || (len == 3 && cp < 0x800) || (len == 4 && cp < 0x10000) || cp > 0x10FFFF ||
-        (cp >= 0xD800 && cp <= 0xDFFF))
-      return false;
-    i += len;
-  }
-  return true;
+  return uni_nav::mcap::validUtf8(reinterpret_cast<const uint8_t*>(s.data()), s.size());
 }
 
 /// Collects the first problem of a message being encoded: "RawImage: field 'data': ..." (kInvalidArgument).

@@ -76,7 +76,6 @@ struct Item {
   phone::FrameInfo info;
   int64_t capture_laptop_ns = 0;  ///< capture time on this machine's monotonic clock
   int64_t receive_ns = 0;
-  bool clock_synced = false;
 };
 
 class PhoneReceiverNode {
@@ -110,7 +109,6 @@ class PhoneReceiverNode {
         it.info = f.frame.info;
         it.capture_laptop_ns = f.capture_time_laptop_ns;
         it.receive_ns = f.receive_time_ns;
-        it.clock_synced = f.clock_synced;
         latest_.put(std::move(it));
       };
       so.on_log = [](phone::LogLevel level, const std::string& text) {
@@ -326,7 +324,6 @@ class PhoneReceiverNode {
     publish_times_.push_back(done);
     while (!publish_times_.empty() && done - publish_times_.front() > 2000000000) publish_times_.pop_front();
     calibration_ = model.source;
-    clock_synced_ = it.clock_synced;
     last_size_ = std::to_string(out_w) + "x" + std::to_string(out_h);
   }
 
@@ -431,7 +428,6 @@ class PhoneReceiverNode {
   uint64_t decoded_ = 0;
   std::deque<int64_t> publish_times_;
   phone::CameraModel::Source calibration_ = phone::CameraModel::Source::kNone;
-  bool clock_synced_ = false;
   bool stale_ = true;
   bool warned_uncalibrated_ = false;
 };

@@ -84,19 +84,12 @@ sensor_msgs::NavSatFix toRos(const mcap::LocationFix& m) {
 sensor_msgs::Imu toRos(const mcap::Imu& m) {
   sensor_msgs::Imu r;
   r.header = header(m.stamp, m.frame_id);
-  r.orientation.x = m.orientation.x;
-  r.orientation.y = m.orientation.y;
-  r.orientation.z = m.orientation.z;
-  r.orientation.w = m.orientation.w;
+  copyXyzw(m.orientation, &r.orientation);
   std::copy(m.orientation_covariance.begin(), m.orientation_covariance.end(), r.orientation_covariance.begin());
-  r.angular_velocity.x = m.angular_velocity.x;
-  r.angular_velocity.y = m.angular_velocity.y;
-  r.angular_velocity.z = m.angular_velocity.z;
+  copyXyz(m.angular_velocity, &r.angular_velocity);
   std::copy(m.angular_velocity_covariance.begin(), m.angular_velocity_covariance.end(),
             r.angular_velocity_covariance.begin());
-  r.linear_acceleration.x = m.linear_acceleration.x;
-  r.linear_acceleration.y = m.linear_acceleration.y;
-  r.linear_acceleration.z = m.linear_acceleration.z;
+  copyXyz(m.linear_acceleration, &r.linear_acceleration);
   std::copy(m.linear_acceleration_covariance.begin(), m.linear_acceleration_covariance.end(),
             r.linear_acceleration_covariance.begin());
   return r;
@@ -105,13 +98,8 @@ sensor_msgs::Imu toRos(const mcap::Imu& m) {
 geometry_msgs::PoseStamped toRos(const mcap::PoseInFrame& m) {
   geometry_msgs::PoseStamped r;
   r.header = header(m.stamp, m.frame_id);
-  r.pose.position.x = m.position.x;
-  r.pose.position.y = m.position.y;
-  r.pose.position.z = m.position.z;
-  r.pose.orientation.x = m.orientation.x;
-  r.pose.orientation.y = m.orientation.y;
-  r.pose.orientation.z = m.orientation.z;
-  r.pose.orientation.w = m.orientation.w;
+  copyXyz(m.position, &r.pose.position);
+  copyXyzw(m.orientation, &r.pose.orientation);
   return r;
 }
 
@@ -119,13 +107,8 @@ geometry_msgs::TransformStamped toRos(const mcap::FrameTransform& m) {
   geometry_msgs::TransformStamped r;
   r.header = header(m.stamp, m.parent_frame_id);
   r.child_frame_id = m.child_frame_id;
-  r.transform.translation.x = m.translation.x;
-  r.transform.translation.y = m.translation.y;
-  r.transform.translation.z = m.translation.z;
-  r.transform.rotation.x = m.rotation.x;
-  r.transform.rotation.y = m.rotation.y;
-  r.transform.rotation.z = m.rotation.z;
-  r.transform.rotation.w = m.rotation.w;
+  copyXyz(m.translation, &r.transform.translation);
+  copyXyzw(m.rotation, &r.transform.rotation);
   return r;
 }
 

@@ -26,13 +26,8 @@ geometry_msgs::TransformStamped transform(const ros::Time& t, const std::string&
   tf.header.stamp = t;
   tf.header.frame_id = parent;
   tf.child_frame_id = child;
-  tf.transform.translation.x = p.position.x;
-  tf.transform.translation.y = p.position.y;
-  tf.transform.translation.z = p.position.z;
-  tf.transform.rotation.x = p.orientation.x;
-  tf.transform.rotation.y = p.orientation.y;
-  tf.transform.rotation.z = p.orientation.z;
-  tf.transform.rotation.w = p.orientation.w;
+  copyXyz(p.position, &tf.transform.translation);
+  copyXyzw(p.orientation, &tf.transform.rotation);
   return tf;
 }
 
@@ -173,13 +168,8 @@ Status RecordingToRos::convert(const recording::Sample& s, std::vector<RosOutput
       odom.header.stamp = stamp;
       odom.header.frame_id = f.world;
       odom.child_frame_id = f.camera;
-      odom.pose.pose.position.x = p->body.position.x;
-      odom.pose.pose.position.y = p->body.position.y;
-      odom.pose.pose.position.z = p->body.position.z;
-      odom.pose.pose.orientation.x = p->body.orientation.x;
-      odom.pose.pose.orientation.y = p->body.orientation.y;
-      odom.pose.pose.orientation.z = p->body.orientation.z;
-      odom.pose.pose.orientation.w = p->body.orientation.w;
+      copyXyz(p->body.position, &odom.pose.pose.position);
+      copyXyzw(p->body.orientation, &odom.pose.pose.orientation);
       out->push_back(output(topics_.odometry, t, odom));
       tf2_msgs::TFMessage tf;
       tf.transforms.push_back(transform(stamp, f.world, f.camera, p->body));

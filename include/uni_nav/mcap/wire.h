@@ -2,6 +2,7 @@
 // checked against the bytes that remain, and trailing bytes after the known fields are ignored (records may grow).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -54,6 +55,9 @@ Status parseMetadata(const uint8_t* content, uint64_t size, Metadata* out);
 Status parseMetadataIndex(const uint8_t* content, uint64_t size, MetadataIndex* out);
 Status parseSummaryOffset(const uint8_t* content, uint64_t size, SummaryOffset* out);
 Status parseDataEnd(const uint8_t* content, uint64_t size, DataEnd* out);
+
+/// Whether the bytes are strict UTF-8 (protobuf string fields, JSON / protobuf encoding of strings).
+bool validUtf8(const uint8_t* data, size_t size);
 
 /// Appends whole records (opcode, length, content) to a byte buffer.
 class RecordBuilder {

@@ -24,6 +24,19 @@
 
 namespace uni_nav {
 
+/// Copies x, y, z (and w) between any vector / quaternion types with those members (mcap, recording, ROS).
+template <typename To, typename From>
+void copyXyz(const From& from, To* to) {
+  to->x = from.x;
+  to->y = from.y;
+  to->z = from.z;
+}
+template <typename To, typename From>
+void copyXyzw(const From& from, To* to) {
+  copyXyz(from, to);
+  to->w = from.w;
+}
+
 ros::Time toRosTime(const mcap::Time& t);
 /// Nanoseconds of the recording clock -> ros::Time (values below 1 s map to 1 ns: ros::Time(0) means "unset").
 ros::Time toRosTime(uint64_t ns);
