@@ -63,23 +63,27 @@ endif()
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs diagnostic_updater tf2 tf2_ros tf2_msgs
-  tf2_geometry_msgs rosbag topic_tools std_srvs rosgraph_msgs message_generation)
+  tf2_geometry_msgs rosbag topic_tools std_srvs rosgraph_msgs visualization_msgs message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(OpenSSL REQUIRED)
 find_package(JPEG REQUIRED)
+# LibTorch (Debian libtorch-dev) for the policies; only src/policy/model.cpp and its tests include torch headers.
+find_package(Torch REQUIRED)
 
 add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg RawAudio.msg)
+add_service_files(FILES SetGoal.srv LoadTopomap.srv SetMode.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 # UNI_NAV_SAMPLE_RECORDING for shells that source devel/setup.bash (or the install space's).
 catkin_add_env_hooks(50.uni_nav SHELLS sh DIRECTORY ${PROJECT_SOURCE_DIR}/scripts/env-hooks)
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone
-  CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs message_runtime
+  LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_policy_core uni_nav_policy
+  CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs visualization_msgs
+                 message_runtime
   DEPENDS EIGEN3)
 
 # --- ROS-free core: the logic of every component, unit-tested without ROS. ---------------------------------------
@@ -141,6 +145,37 @@ add_executable(uni_phone_sim src/tools/uni_phone_sim.cpp)
 target_link_libraries(uni_phone_sim uni_nav_phone uni_nav_recording)
 install(TARGETS uni_phone_sim RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
+# Navigation policies (GNM / ViNT / NoMaD): torch-free preprocessing, DDPM, context and topological-map logic
+# (uni_nav_policy_core), and the LibTorch runtime + step engine (uni_nav_policy). docs/policy-export.md.
+include(cmake/policy_core.cmake)
+add_library(uni_nav_policy src/policy/model.cpp src/policy/policy.cpp src/policy/topomap_io.cpp)
+target_include_directories(uni_nav_policy PUBLIC include ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(uni_nav_policy PUBLIC uni_nav_policy_core ${OpenCV_LIBS}
+                      PRIVATE ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+set_target_properties(uni_nav_policy PROPERTIES POSITION_INDEPENDENT_CODE ON)
+add_executable(uni_policy_bench src/tools/uni_policy_bench.cpp)
+target_link_libraries(uni_policy_bench uni_nav_policy)
+catkin_install_python(PROGRAMS scripts/export_policy.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES scripts/policy_models.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# Random-initialised models of the three real architectures (export_policy.py --random-init), made at build time for
+# the demo and the tests: devel/share/uni_nav/models/{gnm,vint,nomad}_random.pt. Never committed.
+option(UNI_NAV_RANDOM_MODELS "export random-initialised GNM/ViNT/NoMaD models at build time (about a minute)" ON)
+set(UNI_NAV_MODELS_DIR ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}/models)
+if(UNI_NAV_RANDOM_MODELS)
+  set(UNI_NAV_RANDOM_MODEL_FILES "")
+  foreach(m gnm vint nomad)
+    add_custom_command(OUTPUT ${UNI_NAV_MODELS_DIR}/${m}_random.pt
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${UNI_NAV_MODELS_DIR}
+      COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/export_policy.py --model-type ${m} --random-init --seed 1 --calibrate-bn
+              --out ${UNI_NAV_MODELS_DIR}/${m}_random.pt
+      DEPENDS ${PROJECT_SOURCE_DIR}/scripts/export_policy.py ${PROJECT_SOURCE_DIR}/scripts/policy_models.py
+      COMMENT "export_policy.py: random-initialised ${m} -> ${UNI_NAV_MODELS_DIR}/${m}_random.pt")
+    list(APPEND UNI_NAV_RANDOM_MODEL_FILES ${UNI_NAV_MODELS_DIR}/${m}_random.pt)
+  endforeach()
+  add_custom_target(random_models ALL DEPENDS ${UNI_NAV_RANDOM_MODEL_FILES})
+  install(FILES ${UNI_NAV_RANDOM_MODEL_FILES} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/models)
+endif()
+
 add_executable(uni_mcap src/tools/uni_mcap.cpp)
 target_link_libraries(uni_mcap uni_nav_mcap)
 install(TARGETS uni_mcap RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -169,12 +204,23 @@ uni_nav_node(chair_monitor_node)
 uni_nav_node(mcap_replay_node)
 uni_nav_node(phone_receiver_node)
 target_link_libraries(phone_receiver_node uni_nav_phone ${OpenCV_LIBS})
+uni_nav_node(policy_node)
+target_link_libraries(policy_node uni_nav_policy ${OpenCV_LIBS})
+
+add_executable(uni_predict src/tools/uni_predict.cpp)
+target_include_directories(uni_predict PRIVATE include ${catkin_INCLUDE_DIRS})
+target_link_libraries(uni_predict uni_nav_policy uni_nav_recording ${catkin_LIBRARIES})
+add_dependencies(uni_predict ${PROJECT_NAME}_generate_messages_cpp)
+install(TARGETS uni_predict uni_policy_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 add_executable(mcap_to_bag src/tools/mcap_to_bag.cpp)
 target_link_libraries(mcap_to_bag uni_nav_ros uni_nav_mcap ${catkin_LIBRARIES})
 install(TARGETS mcap_to_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# uni_topomap: topological maps (numbered goal images + topomap.yaml) from a bag or a recording.
+include(cmake/topomap.cmake)
 
-install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros
+install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros uni_nav_policy_core
+        uni_nav_policy
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/uni_nav/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
@@ -295,9 +341,34 @@ if(CATKIN_ENABLE_TESTING)
     endforeach()
   endif()
 
+  # Policies: export/loader checks (python3-torch), C++ vs the Python reference on identical inputs, policy_node on a
+  # recorded bag (12 s of the sample recording, converted at test time).
+  add_test(NAME policy_export COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/policy/check_export.py
+           ${CMAKE_BINARY_DIR}/policy_export_test)
+  set(UNI_NAV_POLICY_VECTORS ${CMAKE_BINARY_DIR}/policy_vectors)
+  add_test(NAME policy_vectors_generate COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/policy/make_reference_vectors.py
+           ${UNI_NAV_POLICY_VECTORS})
+  set_tests_properties(policy_vectors_generate PROPERTIES FIXTURES_SETUP policy_vectors)
+  catkin_add_gtest(policy_model_test test/unit/policy_model_test.cpp)
+  target_link_libraries(policy_model_test uni_nav_policy ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json gtest_main)
+  set_tests_properties(_ctest_uni_nav_gtest_policy_model_test PROPERTIES FIXTURES_REQUIRED policy_vectors
+                       ENVIRONMENT "UNI_NAV_POLICY_VECTORS=${UNI_NAV_POLICY_VECTORS}")
+  add_test(NAME uni_predict COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
+           ${PROJECT_SOURCE_DIR}/test/check_uni_predict.py $<TARGET_FILE:uni_predict> ${UNI_NAV_MODELS_DIR}
+           ${UNI_NAV_SAMPLE} ${CMAKE_BINARY_DIR}/uni_predict_test)
+  if(UNI_NAV_SAMPLE_RECORDING AND UNI_NAV_RANDOM_MODELS)
+    set(UNI_NAV_POLICY_BAG ${CMAKE_BINARY_DIR}/policy_test/recorded.bag)
+    add_test(NAME policy_bag_generate COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
+             ${PROJECT_SOURCE_DIR}/test/make_policy_bag.py $<TARGET_FILE:mcap_to_bag> ${UNI_NAV_SAMPLE} ${UNI_NAV_POLICY_BAG})
+    set_tests_properties(policy_bag_generate PROPERTIES FIXTURES_SETUP policy_bag)
+    add_rostest(test/rostest/policy_node.test DEPENDENCIES policy_node random_models sample_recording mcap_to_bag)
+    set_tests_properties(_ctest_uni_nav_rostest_test_rostest_policy_node.test PROPERTIES FIXTURES_REQUIRED policy_bag
+                         ENVIRONMENT "UNI_NAV_POLICY_BAG=${UNI_NAV_POLICY_BAG};UNI_NAV_MODELS=${UNI_NAV_MODELS_DIR}")
+  endif()
+
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
   list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test
-       test/rostest/phone_stream.test test/rostest/phone_opencv.test)
+       test/rostest/phone_stream.test test/rostest/phone_opencv.test test/rostest/policy_node.test)
   foreach(t ${UNI_NAV_ROSTESTS})
     add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node)
   endforeach()

@@ -32,6 +32,10 @@
   <depend>libopencv-dev</depend>
   <depend>openssl</depend>
   <depend>libjpeg</depend>
+  <depend>visualization_msgs</depend>
+  <depend>libtorch-dev</depend>
+  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>

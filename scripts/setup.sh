@@ -29,6 +29,8 @@ PACKAGES=(
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libzstd-dev liblz4-dev zlib1g-dev libprotobuf-dev nlohmann-json3-dev libyaml-cpp-dev libopencv-dev
   libssl-dev libjpeg-dev
+  libvisualization-msgs-dev ros-visualization-msgs python3-visualization-msgs
+  libtorch-dev python3-torch python3-numpy python3-pil libopenblas0-pthread
   procps
 )
 

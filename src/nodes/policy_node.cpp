@@ -1,0 +1,656 @@
+// policy_node: GNM / ViNT / NoMaD on LibTorch (uni_nav::policy::Policy) between the camera and the waypoint
+// controller. See README.md, "ROS API".
+//
+// Camera callbacks only keep the newest message; a timer at ~rate (its own callback queue and thread, so inference
+// never delays the subscribers) decodes that one frame, runs a policy step and publishes waypoints stamped with the
+// frame's capture time, in ~base_frame. While frames are stale, the context is not full, no goal is set or tf is
+// missing, no waypoints are published (the controller then stops by its own timeout) and diagnostics say why.
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <nav_msgs/Path.h>
+#include <ros/callback_queue.h>
+#include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+#include <std_msgs/Bool.h>
+#include <std_msgs/Float32.h>
+#include <tf2/LinearMath/Matrix3x3.h>
+#include <tf2/LinearMath/Quaternion.h>
+#include <tf2/LinearMath/Transform.h>
+#include <tf2_geometry_msgs/tf2_geometry_msgs.h>
+#include <tf2_ros/transform_listener.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "uni_nav/LoadTopomap.h"
+#include "uni_nav/SetGoal.h"
+#include "uni_nav/SetMode.h"
+#include "uni_nav/Waypoints.h"
+#include "uni_nav/policy/policy.h"
+#include "uni_nav/policy/topomap_io.h"
+#include "uni_nav/ros/params.h"
+
+namespace uni_nav {
+
+namespace {
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+/// Decodes a camera message to RGB8; empty on failure (reason in *why).
+cv::Mat toRgb(const sensor_msgs::CompressedImage& msg, std::string* why) {
+  cv::Mat bgr = cv::imdecode(msg.data, cv::IMREAD_COLOR);
+  if (bgr.empty()) {
+    *why = "undecodable compressed image (format '" + msg.format + "', " + std::to_string(msg.data.size()) + " bytes)";
+    return {};
+  }
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+/// rgb8, bgr8, rgba8, bgra8 and mono8 images (any row step) to RGB8; empty on anything else.
+cv::Mat toRgb(const sensor_msgs::Image& msg, std::string* why) {
+  static const std::vector<std::pair<std::string, int>> kChannels = {
+      {"rgb8", 3}, {"bgr8", 3}, {"rgba8", 4}, {"bgra8", 4}, {"mono8", 1}};
+  int channels = 0;
+  for (const auto& [name, n] : kChannels)
+    if (msg.encoding == name) channels = n;
+  if (channels == 0) {
+    *why = "unsupported image encoding '" + msg.encoding + "' (rgb8, bgr8, rgba8, bgra8, mono8)";
+    return {};
+  }
+  if (msg.width == 0 || msg.height == 0 || msg.step < msg.width * channels ||
+      msg.data.size() < static_cast<size_t>(msg.step) * msg.height) {
+    *why = "inconsistent image: " + std::to_string(msg.width) + "x" + std::to_string(msg.height) + " step " +
+           std::to_string(msg.step) + " with " + std::to_string(msg.data.size()) + " bytes";
+    return {};
+  }
+  const cv::Mat view(msg.height, msg.width, CV_8UC(channels), const_cast<uint8_t*>(msg.data.data()), msg.step);
+  cv::Mat rgb;
+  if (msg.encoding == "rgb8") rgb = view.clone();
+  else if (msg.encoding == "bgr8") cv::cvtColor(view, rgb, cv::COLOR_BGR2RGB);
+  else if (msg.encoding == "rgba8") cv::cvtColor(view, rgb, cv::COLOR_RGBA2RGB);
+  else if (msg.encoding == "bgra8") cv::cvtColor(view, rgb, cv::COLOR_BGRA2RGB);
+  else cv::cvtColor(view, rgb, cv::COLOR_GRAY2RGB);
+  return rgb;
+}
+
+}  // namespace
+
+struct NodeOptions {
+  std::string model_file;
+  std::string image_transport = "compressed";  ///< compressed | raw
+  std::string base_frame = "base_link";
+  std::string camera_frame;  ///< "" = the image header's frame_id
+  double rate = 4.0;
+  std::string device = "cpu";
+  int intra_op_threads = 2;
+  std::string mode = "navigate";
+  std::string goal_image;
+  std::string topomap_dir;
+  int goal_node = -1;
+  int start_node = 0;
+};
+
+class PolicyNode {
+ public:
+  PolicyNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const NodeOptions& o, std::unique_ptr<policy::Policy> p)
+      : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_),
+        camera_rate_(policy_->options().context.mode == policy::ContextMode::kCameraRate) {
+    const auto& info = policy_->info();
+    model_name_ = policy::toString(info.type);
+    if (o_.image_transport == "compressed")
+      image_sub_ = nh.subscribe("camera/image_raw/compressed", 1, &PolicyNode::onCompressed, this,
+                                ros::TransportHints().tcpNoDelay());
+    else
+      image_sub_ = nh.subscribe("camera/image_raw", 1, &PolicyNode::onRaw, this, ros::TransportHints().tcpNoDelay());
+    info_sub_ = nh.subscribe("camera/camera_info", 1, &PolicyNode::onInfo, this);
+    waypoints_pub_ = nh.advertise<Waypoints>("waypoints", 1);
+    path_pub_ = pnh.advertise<nav_msgs::Path>("path", 1);
+    samples_pub_ = pnh.advertise<visualization_msgs::MarkerArray>("samples", 1);
+    overlay_pub_ = pnh.advertise<sensor_msgs::Image>("overlay", 1);
+    distance_pub_ = pnh.advertise<std_msgs::Float32>("distance", 1);
+    reached_pub_ = pnh.advertise<std_msgs::Bool>("reached_goal", 1, true);
+    goal_srv_ = pnh.advertiseService("set_goal", &PolicyNode::onSetGoal, this);
+    topomap_srv_ = pnh.advertiseService("load_topomap", &PolicyNode::onLoadTopomap, this);
+    mode_srv_ = pnh.advertiseService("set_mode", &PolicyNode::onSetMode, this);
+    updater_.setHardwareID(policy_->model().deviceName());
+    updater_.add("policy", this, &PolicyNode::diagnose);
+
+    // Inference on its own queue and thread: image callbacks keep only the newest frame meanwhile.
+    ros::NodeHandle step_nh(nh);
+    step_nh.setCallbackQueue(&step_queue_);
+    timer_ = step_nh.createTimer(ros::Duration(1.0 / o_.rate), &PolicyNode::onStep, this);
+    step_thread_ = std::thread([this] {
+      while (ros::ok()) step_queue_.callAvailable(ros::WallDuration(0.05));
+    });
+    ROS_INFO("policy_node: %s from '%s'%s on %s, %d intra-op thread(s), %.1f Hz, context %d frames %s, waypoint "
+             "spacing %.3f m/unit, tracking waypoint %d, base frame '%s', input %s",
+             model_name_.c_str(), o_.model_file.c_str(),
+             info.random_init ? " (RANDOM-INITIALISED: predictions are meaningless)" : "",
+             policy_->model().deviceName().c_str(), o_.intra_op_threads, o_.rate, info.frames(),
+             policy_->options().context.mode == policy::ContextMode::kCameraRate ? "at the camera rate (reference behaviour)"
+                                                     : ("every " + std::to_string(policy_->options().context.spacing) +
+                                                        " s by capture time").c_str(),
+             policy_->waypointSpacing(), policy_->options().waypoint_index, o_.base_frame.c_str(),
+             o_.image_transport == "compressed" ? "camera/image_raw/compressed" : "camera/image_raw");
+    if (info.random_init)
+      ROS_WARN("policy_node: the model file is a random-initialised %s (export_policy.py --random-init): for tests "
+               "and the demo only", model_name_.c_str());
+  }
+
+  ~PolicyNode() {
+    timer_.stop();
+    if (step_thread_.joinable()) step_thread_.join();
+  }
+
+  /// Goal at start-up from parameters; false (logged) when it cannot be loaded.
+  bool loadInitialGoal() {
+    try {
+      if (!o_.topomap_dir.empty()) {
+        auto nodes = policy::loadTopomap(o_.topomap_dir);
+        std::lock_guard<std::mutex> lock(policy_mutex_);
+        policy_->setTopomap(nodes, o_.goal_node, o_.start_node);
+        ROS_INFO("policy_node: topological map '%s', %zu nodes", o_.topomap_dir.c_str(), nodes.size());
+      } else if (!o_.goal_image.empty()) {
+        cv::Mat goal = policy::readRgb(o_.goal_image);
+        std::lock_guard<std::mutex> lock(policy_mutex_);
+        policy_->setGoal(goal);
+        ROS_INFO("policy_node: goal image '%s'", o_.goal_image.c_str());
+      }
+      policy::PolicyMode mode;
+      policy::parsePolicyMode(o_.mode, &mode);
+      if (mode != policy::PolicyMode::kNavigate) {
+        std::lock_guard<std::mutex> lock(policy_mutex_);
+        policy_->setMode(mode);
+      }
+    } catch (const std::exception& e) {
+      ROS_FATAL("policy_node: %s", e.what());
+      return false;
+    }
+    return true;
+  }
+
+ private:
+  // --- inputs ---------------------------------------------------------------------------------------------------
+  void onCompressed(const sensor_msgs::CompressedImage::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    latest_compressed_ = msg;
+    latest_raw_.reset();
+    ++frames_received_;
+    last_arrival_ = ros::Time::now();
+    if (camera_rate_) pending_.push_back(msg);
+  }
+  void onRaw(const sensor_msgs::Image::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    latest_raw_ = msg;
+    latest_compressed_.reset();
+    ++frames_received_;
+    last_arrival_ = ros::Time::now();
+    if (camera_rate_) pending_raw_.push_back(msg);
+  }
+  void onInfo(const sensor_msgs::CameraInfo::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    camera_info_ = msg;
+  }
+
+  // --- services -------------------------------------------------------------------------------------------------
+  static void logResult(const char* service, bool success, const std::string& message) {
+    if (success)
+      ROS_INFO("policy_node: %s: %s", service, message.c_str());
+    else
+      ROS_WARN("policy_node: %s: %s", service, message.c_str());
+  }
+
+  bool onSetGoal(SetGoal::Request& req, SetGoal::Response& res) {
+    try {
+      std::lock_guard<std::mutex> lock(policy_mutex_);
+      if (req.from_current) {
+        res.success = policy_->setGoalFromCurrent();
+        res.message = res.success ? "goal = the newest camera frame" : "no camera frame yet";
+      } else {
+        policy_->setGoal(policy::readRgb(req.image_file));
+        res.success = true;
+        res.message = "goal = " + req.image_file;
+      }
+    } catch (const std::exception& e) {
+      res.success = false;
+      res.message = e.what();
+    }
+    logResult("set_goal", res.success, res.message);
+    return true;
+  }
+
+  bool onLoadTopomap(LoadTopomap::Request& req, LoadTopomap::Response& res) {
+    try {
+      auto nodes = policy::loadTopomap(req.directory);
+      std::lock_guard<std::mutex> lock(policy_mutex_);
+      policy_->setTopomap(nodes, req.goal_node, req.start_node);
+      res.success = true;
+      res.nodes = static_cast<int>(nodes.size());
+      res.message = "loaded " + std::to_string(nodes.size()) + " nodes from " + req.directory;
+    } catch (const std::exception& e) {
+      res.success = false;
+      res.message = e.what();
+    }
+    logResult("load_topomap", res.success, res.message);
+    return true;
+  }
+
+  bool onSetMode(SetMode::Request& req, SetMode::Response& res) {
+    policy::PolicyMode mode;
+    if (!policy::parsePolicyMode(req.mode, &mode)) {
+      res.success = false;
+      res.message = "mode must be \"navigate\" or \"explore\" (got \"" + req.mode + "\")";
+    } else {
+      try {
+        std::lock_guard<std::mutex> lock(policy_mutex_);
+        policy_->setMode(mode);
+        res.success = true;
+        res.message = "mode " + req.mode;
+      } catch (const std::exception& e) {
+        res.success = false;
+        res.message = e.what();
+      }
+    }
+    logResult("set_mode", res.success, res.message);
+    return true;
+  }
+
+  // --- the step -------------------------------------------------------------------------------------------------
+  void onStep(const ros::TimerEvent&) {
+    sensor_msgs::CompressedImage::ConstPtr compressed;
+    sensor_msgs::Image::ConstPtr raw;
+    std::vector<sensor_msgs::CompressedImage::ConstPtr> pending;
+    std::vector<sensor_msgs::Image::ConstPtr> pending_raw;
+    sensor_msgs::CameraInfo::ConstPtr info;
+    {
+      std::lock_guard<std::mutex> lock(input_mutex_);
+      compressed = latest_compressed_;
+      raw = latest_raw_;
+      pending.swap(pending_);
+      pending_raw.swap(pending_raw_);
+      info = camera_info_;
+    }
+    const ros::Time now = ros::Time::now();
+    if (!last_now_.isZero() && now < last_now_) {
+      std::lock_guard<std::mutex> lock(policy_mutex_);
+      policy_->reset();
+      ROS_WARN("policy_node: time jumped backwards (%.3f -> %.3f s): context and caches cleared", last_now_.toSec(),
+               now.toSec());
+    }
+    last_now_ = now;
+
+    std::string why;
+    cv::Mat newest_rgb;
+    std::string frame_id;
+    ros::Time stamp;
+    {
+      std::lock_guard<std::mutex> lock(policy_mutex_);
+      const bool camera_rate = camera_rate_;
+      auto feed = [&](const auto& msg) {
+        if (!msg || (msg->header.seq == fed_seq_ && msg->header.stamp == fed_stamp_)) return;
+        cv::Mat rgb = toRgb(*msg, &why);
+        fed_seq_ = msg->header.seq;
+        fed_stamp_ = msg->header.stamp;
+        if (rgb.empty()) {
+          ++bad_frames_;
+          return;
+        }
+        policy_->addFrame(msg->header.stamp.toSec(), rgb);
+        newest_rgb = rgb;
+        frame_id = msg->header.frame_id;
+        stamp = msg->header.stamp;
+      };
+      if (camera_rate) {
+        for (const auto& m : pending) feed(m);
+        for (const auto& m : pending_raw) feed(m);
+      } else if (compressed) {
+        feed(compressed);
+      } else if (raw) {
+        feed(raw);
+      }
+      if (!newest_rgb.empty()) {
+        newest_rgb_ = newest_rgb;
+        newest_frame_id_ = frame_id;
+      }
+      last_ = policy_->step(now.toSec());
+    }
+    if (!why.empty() && !last_.produced) last_.reason = why;
+    ++steps_;
+    if (!last_.produced) {
+      noteReason(last_.reason);
+      updater_.update();
+      return;
+    }
+    const std::string camera_frame = o_.camera_frame.empty() ? newest_frame_id_ : o_.camera_frame;
+    tf2::Transform base_from_camera;
+    if (!lookup(camera_frame, &base_from_camera)) {
+      updater_.update();
+      return;
+    }
+    // Camera ground frame (x along the optical axis projected on the ground, y left, z up) -> base frame.
+    const tf2::Vector3 axis = tf2::Matrix3x3(base_from_camera.getRotation()) * tf2::Vector3(0, 0, 1);
+    const double yaw0 = std::atan2(axis.y(), axis.x());
+    const double c = std::cos(yaw0), s = std::sin(yaw0);
+    const double ox = base_from_camera.getOrigin().x(), oy = base_from_camera.getOrigin().y();
+    auto toBase = [&](const policy::MetricWaypoint& w) {
+      geometry_msgs::Pose p;
+      p.position.x = ox + c * w.x - s * w.y;
+      p.position.y = oy + s * w.x + c * w.y;
+      if (w.has_yaw) {
+        tf2::Quaternion q;
+        q.setRPY(0, 0, w.yaw + yaw0);
+        p.orientation = tf2::toMsg(q);
+      } else {
+        p.orientation.x = p.orientation.y = p.orientation.z = p.orientation.w = 0.0;  // no heading (NoMaD)
+      }
+      return p;
+    };
+    const ros::Time capture = ros::Time(last_.stamp);
+    Waypoints out;
+    out.header.stamp = capture;
+    out.header.frame_id = o_.base_frame;
+    for (const auto& w : last_.waypoints) out.poses.push_back(toBase(w));
+    out.track_index = static_cast<uint8_t>(last_.track_index);
+    out.distance = last_.distance;
+    out.model = model_name_;
+    out.reached_goal = last_.reached_goal;
+    waypoints_pub_.publish(out);
+    ++published_;
+    latency_ms_.push_back((ros::Time::now() - capture).toSec() * 1000.0);
+    step_ms_.push_back(last_.timing.total_ms);
+    if (latency_ms_.size() > 200) latency_ms_.pop_front();
+    if (step_ms_.size() > 200) step_ms_.pop_front();
+    noteReason("publishing");
+
+    std_msgs::Float32 d;
+    d.data = last_.distance;
+    distance_pub_.publish(d);
+    if (!reached_published_ || last_reached_ != last_.reached_goal) {
+      std_msgs::Bool b;
+      b.data = last_.reached_goal;
+      reached_pub_.publish(b);
+      reached_published_ = true;
+      last_reached_ = last_.reached_goal;
+    }
+    if (path_pub_.getNumSubscribers() > 0) {
+      nav_msgs::Path path;
+      path.header = out.header;
+      geometry_msgs::PoseStamped origin;
+      origin.header = out.header;
+      origin.pose.position.x = ox;
+      origin.pose.position.y = oy;
+      origin.pose.orientation.w = 1.0;
+      path.poses.push_back(origin);
+      for (const auto& p : out.poses) {
+        geometry_msgs::PoseStamped ps;
+        ps.header = out.header;
+        ps.pose = p;
+        if (ps.pose.orientation.w == 0 && ps.pose.orientation.z == 0) ps.pose.orientation.w = 1.0;
+        path.poses.push_back(ps);
+      }
+      path_pub_.publish(path);
+    }
+    if (samples_pub_.getNumSubscribers() > 0) publishSamples(out.header, toBase);
+    if (overlay_pub_.getNumSubscribers() > 0 && !newest_rgb_.empty())
+      publishOverlay(out, info, camera_frame, capture);
+    updater_.update();
+  }
+
+  bool lookup(const std::string& camera_frame, tf2::Transform* base_from_camera) {
+    if (camera_frame.empty()) {
+      noteReason("the camera frame is unknown (empty header.frame_id and no ~camera_frame)");
+      return false;
+    }
+    try {
+      geometry_msgs::TransformStamped t = tf_buffer_.lookupTransform(o_.base_frame, camera_frame, ros::Time(0));
+      tf2::fromMsg(t.transform, *base_from_camera);
+      return true;
+    } catch (const tf2::TransformException& e) {
+      noteReason("no transform '" + o_.base_frame + "' <- '" + camera_frame + "': " + e.what());
+      return false;
+    }
+  }
+
+  template <typename ToBase>
+  void publishSamples(const std_msgs::Header& header, const ToBase& toBase) {
+    visualization_msgs::MarkerArray array;
+    visualization_msgs::Marker clear;
+    clear.action = visualization_msgs::Marker::DELETEALL;
+    array.markers.push_back(clear);
+    const auto& samples = last_.samples.empty() ? std::vector<std::vector<policy::MetricWaypoint>>{last_.waypoints}
+                                                : last_.samples;
+    for (size_t i = 0; i < samples.size(); ++i) {
+      const bool chosen = last_.samples.empty() || static_cast<int>(i) == last_.chosen_sample;
+      visualization_msgs::Marker m;
+      m.header = header;
+      m.ns = chosen ? "chosen" : "samples";
+      m.id = static_cast<int>(i);
+      m.type = visualization_msgs::Marker::LINE_STRIP;
+      m.action = visualization_msgs::Marker::ADD;
+      m.pose.orientation.w = 1.0;
+      m.scale.x = chosen ? 0.05 : 0.02;
+      m.color.a = chosen ? 1.0 : 0.5;
+      m.color.r = chosen ? 0.1 : 0.6;
+      m.color.g = chosen ? 0.9 : 0.6;
+      m.color.b = chosen ? 0.2 : 0.9;
+      for (const auto& w : samples[i]) m.points.push_back(toBase(w).position);
+      array.markers.push_back(m);
+    }
+    samples_pub_.publish(array);
+  }
+
+  void publishOverlay(const Waypoints& out, const sensor_msgs::CameraInfo::ConstPtr& info,
+                      const std::string& camera_frame, const ros::Time& capture) {
+    cv::Mat img;
+    cv::cvtColor(newest_rgb_, img, cv::COLOR_RGB2BGR);
+    std::string text = model_name_ + (policy_->info().random_init ? " (random init)" : "") + "  d=" +
+                       std::to_string(static_cast<int>(std::lround(out.distance)));
+    const bool have_k = info && info->K[0] > 0 && info->K[4] > 0 && info->width > 0;
+    if (!have_k) text += "  no camera_info: waypoints not projected";
+    if (have_k) {
+      // Intrinsics scaled to the decoded image size (the receiver may decode at a reduced scale).
+      const double sx = static_cast<double>(img.cols) / info->width, sy = static_cast<double>(img.rows) / info->height;
+      try {
+        geometry_msgs::TransformStamped t = tf_buffer_.lookupTransform(camera_frame, o_.base_frame, ros::Time(0));
+        std::vector<cv::Point> pts;
+        for (size_t i = 0; i < out.poses.size(); ++i) {
+          geometry_msgs::Point p_cam;
+          tf2::doTransform(out.poses[i].position, p_cam, t);
+          if (p_cam.z <= 0.05) continue;
+          const double u = (info->K[0] * p_cam.x / p_cam.z + info->K[2]) * sx;
+          const double v = (info->K[4] * p_cam.y / p_cam.z + info->K[5]) * sy;
+          pts.emplace_back(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)));
+          const bool tracked = static_cast<int>(i) == out.track_index;
+          cv::circle(img, pts.back(), tracked ? 9 : 5, tracked ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 255, 255),
+                     cv::FILLED);
+        }
+        if (pts.size() > 1) cv::polylines(img, pts, false, cv::Scalar(0, 255, 255), 2);
+      } catch (const tf2::TransformException& e) {
+        text += "  no tf for the overlay";
+      }
+    }
+    cv::putText(img, text, cv::Point(10, 28), cv::FONT_HERSHEY_SIMPLEX, 0.8, cv::Scalar(255, 255, 255), 2);
+    sensor_msgs::Image msg;
+    msg.header.stamp = capture;
+    msg.header.frame_id = camera_frame;
+    msg.encoding = "bgr8";
+    msg.width = img.cols;
+    msg.height = img.rows;
+    msg.step = img.cols * 3;
+    msg.data.assign(img.data, img.data + img.total() * 3);
+    overlay_pub_.publish(msg);
+  }
+
+  void noteReason(const std::string& reason) {
+    if (reason == status_) return;
+    status_ = reason;
+    if (reason == "publishing")
+      ROS_INFO("policy_node: publishing waypoints");
+    else
+      ROS_WARN("policy_node: no waypoints: %s", reason.c_str());
+  }
+
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
+    using diagnostic_msgs::DiagnosticStatus;
+    const auto& info = policy_->info();
+    if (status_ != "publishing")
+      stat.summary(DiagnosticStatus::WARN, "no waypoints: " + status_);
+    else if (info.random_init)
+      stat.summary(DiagnosticStatus::WARN, "publishing from a RANDOM-INITIALISED model (meaningless predictions)");
+    else
+      stat.summary(DiagnosticStatus::OK, "publishing waypoints");
+    std::vector<double> lat(latency_ms_.begin(), latency_ms_.end()), step(step_ms_.begin(), step_ms_.end());
+    stat.add("model", model_name_);
+    stat.add("model file", o_.model_file);
+    stat.add("random init", info.random_init);
+    stat.add("device", policy_->model().deviceName());
+    stat.add("mode", policy::toString(policy_->mode()));
+    stat.add("goal", policy_->topomapSize() ? "topological map of " + std::to_string(policy_->topomapSize()) + " nodes"
+                                            : (policy_->hasGoal() ? "image" : "none"));
+    stat.add("frames received", frames_received_);
+    stat.add("undecodable frames", bad_frames_);
+    stat.add("steps", steps_);
+    stat.add("waypoint messages", published_);
+    stat.addf("step time p50 (ms)", "%.1f", percentile(step, 0.5));
+    stat.addf("capture -> waypoints p50 (ms)", "%.1f", percentile(lat, 0.5));
+    stat.addf("capture -> waypoints p99 (ms)", "%.1f", percentile(lat, 0.99));
+    stat.add("cached encodings", policy_->cachedEncodings());
+    stat.addf("context max slot error (s)", "%.3f", last_.context_max_slot_error);
+    if (last_.topomap.valid) {
+      stat.add("closest node", last_.topomap.closest);
+      stat.add("tracked node", last_.topomap.track_node);
+    }
+    stat.addf("distance (steps)", "%.2f", last_.distance);
+    stat.add("reached goal", last_.reached_goal);
+  }
+
+  NodeOptions o_;
+  std::unique_ptr<policy::Policy> policy_;
+  tf2_ros::Buffer tf_buffer_;
+  tf2_ros::TransformListener tf_listener_;
+  const bool camera_rate_;
+  std::string model_name_;
+  ros::Subscriber image_sub_, info_sub_;
+  ros::Publisher waypoints_pub_, path_pub_, samples_pub_, overlay_pub_, distance_pub_, reached_pub_;
+  ros::ServiceServer goal_srv_, topomap_srv_, mode_srv_;
+  diagnostic_updater::Updater updater_;
+  ros::CallbackQueue step_queue_;
+  ros::Timer timer_;
+  std::thread step_thread_;
+
+  std::mutex input_mutex_;  ///< guards the latest messages
+  sensor_msgs::CompressedImage::ConstPtr latest_compressed_;
+  sensor_msgs::Image::ConstPtr latest_raw_;
+  std::vector<sensor_msgs::CompressedImage::ConstPtr> pending_;
+  std::vector<sensor_msgs::Image::ConstPtr> pending_raw_;
+  sensor_msgs::CameraInfo::ConstPtr camera_info_;
+  ros::Time last_arrival_;
+  uint64_t frames_received_ = 0;
+
+  std::mutex policy_mutex_;  ///< guards the policy (step thread vs services)
+  uint32_t fed_seq_ = 0;
+  ros::Time fed_stamp_;
+  ros::Time last_now_;
+  cv::Mat newest_rgb_;
+  std::string newest_frame_id_;
+  policy::PolicyStep last_;
+  std::string status_ = "starting";
+  uint64_t steps_ = 0, published_ = 0, bad_frames_ = 0;
+  std::deque<double> latency_ms_, step_ms_;
+  bool reached_published_ = false, last_reached_ = false;
+};
+
+}  // namespace uni_nav
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "policy_node");
+  ros::NodeHandle nh, pnh("~");
+  uni_nav::NodeOptions o;
+  uni_nav::policy::PolicyOptions po;
+  std::string context_mode = "timestamp", scaling = "spacing";
+  double seed = 0;
+  uni_nav::ParamReader params(pnh);
+  params.get("model_file", o.model_file);
+  params.get("image_transport", o.image_transport);
+  params.get("base_frame", o.base_frame);
+  params.get("camera_frame", o.camera_frame);
+  params.get("rate", o.rate);
+  params.get("device", o.device);
+  params.get("intra_op_threads", o.intra_op_threads);
+  params.get("mode", o.mode);
+  params.get("goal_image", o.goal_image);
+  params.get("topomap_dir", o.topomap_dir);
+  params.get("goal_node", o.goal_node);
+  params.get("start_node", o.start_node);
+  params.get("context_mode", context_mode);
+  params.get("context_spacing", po.context.spacing);
+  params.get("context_tolerance", po.context.tolerance);
+  params.get("center_crop", po.center_crop);
+  params.get("waypoint_index", po.waypoint_index);
+  params.get("waypoint_scaling", scaling);
+  params.get("waypoint_spacing", po.waypoint_spacing);
+  params.get("max_v", po.max_v);
+  params.get("frame_rate", po.frame_rate);
+  params.get("close_threshold", po.close_threshold);
+  params.get("radius", po.topomap.radius);
+  params.get("switch_margin", po.topomap.switch_margin);
+  params.get("confirm_steps", po.topomap.confirm_steps);
+  params.get("max_backward_jump", po.topomap.max_backward_jump);
+  params.get("num_samples", po.num_samples);
+  params.get("seed", seed);
+  params.get("stale_timeout", po.stale_timeout);
+  params.allow("diagnostic_period");
+  auto problems = params.problems();
+  po.topomap.close_threshold = po.close_threshold;
+  po.seed = static_cast<uint64_t>(seed);
+  if (o.model_file.empty()) problems.push_back("~model_file is required (a TorchScript file from export_policy.py)");
+  if (o.image_transport != "compressed" && o.image_transport != "raw")
+    problems.push_back("~image_transport must be \"compressed\" or \"raw\" (got \"" + o.image_transport + "\")");
+  if (o.base_frame.empty()) problems.push_back("~base_frame must not be empty");
+  if (!(o.rate > 0.0 && o.rate <= 100.0)) problems.push_back("~rate must be in (0, 100] Hz");
+  if (!uni_nav::policy::parseContextMode(context_mode, &po.context.mode))
+    problems.push_back("~context_mode must be \"timestamp\" or \"camera_rate\" (got \"" + context_mode + "\")");
+  if (!uni_nav::policy::parseWaypointScaling(scaling, &po.scaling))
+    problems.push_back("~waypoint_scaling must be \"spacing\" or \"max_v_over_rate\" (got \"" + scaling + "\")");
+  uni_nav::policy::PolicyMode mode;
+  if (!uni_nav::policy::parsePolicyMode(o.mode, &mode))
+    problems.push_back("~mode must be \"navigate\" or \"explore\" (got \"" + o.mode + "\")");
+  if (!o.goal_image.empty() && !o.topomap_dir.empty())
+    problems.push_back("~goal_image and ~topomap_dir are exclusive");
+  if (seed < 0) problems.push_back("~seed must be >= 0");
+  const auto invalid = po.validate();
+  problems.insert(problems.end(), invalid.begin(), invalid.end());
+  if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
+
+  std::unique_ptr<uni_nav::policy::Policy> policy;
+  try {
+    uni_nav::policy::LoadOptions lo;
+    lo.device = o.device;
+    lo.intra_op_threads = o.intra_op_threads;
+    auto model = uni_nav::policy::PolicyModel::load(o.model_file, lo);
+    policy = std::make_unique<uni_nav::policy::Policy>(std::move(model), po);
+  } catch (const std::exception& e) {
+    ROS_FATAL("%s: cannot start: %s", ros::this_node::getName().c_str(), e.what());
+    return 1;
+  }
+  uni_nav::PolicyNode node(nh, pnh, o, std::move(policy));
+  if (!node.loadInitialGoal()) return 1;
+  ros::spin();
+  return 0;
+}

@@ -1,0 +1,155 @@
+// uni_policy_bench: per-step latency of the C++ policy path (uni_nav::policy::Policy) on a model file, with a single
+// goal or a topological-map window, on synthetic camera frames. scripts/bench_policy.sh runs it next to the Python
+// reference loop (scripts/bench_policy_reference.py) on the same weights and prints medians and ratios.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <opencv2/core.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "uni_nav/policy/policy.h"
+
+namespace {
+
+void usage() {
+  std::cout <<
+      R"(usage: uni_policy_bench --model FILE.pt [--case single|topomap] [--steps N] [--warmup N] [--threads T]
+                        [--width W --height H] [--nodes N] [--seed S] [--json]
+
+Per-step latency of the C++ policy path: camera frames arrive 0.25 s apart (capture time), each step preprocesses
+the newest frame (PIL-compatible bicubic), encodes it once (encoding cache), encodes the goal(s) against it and
+decodes (GNM/ViNT) or runs the 10-step DDPM with 8 samples (NoMaD).
+
+  --case single    one goal image (default)
+  --case topomap   a topological map; every step localises over the window of 2*radius+1 = 9 nodes
+  --steps N        measured steps (default 40), after --warmup N (default 5)
+  --threads T      torch intra-op threads (default 2); OpenBLAS, if torch uses it, is pinned to 1 thread
+  --width/--height camera frame size (default 160x120, the reference deployment's camera)
+  --nodes N        topological map size (default 20; the window is 9 nodes inside it)
+  --json           print one JSON line {"median_ms":..,"p90_ms":..,...} as the last line
+)";
+}
+
+double percentile(std::vector<double> v, double p) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+cv::Mat randomFrame(std::mt19937& rng, int w, int h) {
+  cv::Mat m(h, w, CV_8UC3);
+  std::uniform_int_distribution<int> d(0, 255);
+  for (int y = 0; y < h; ++y) {
+    auto* row = m.ptr<uint8_t>(y);
+    for (int x = 0; x < w * 3; ++x) row[x] = static_cast<uint8_t>(d(rng));
+  }
+  return m;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string model_file, which = "single";
+  int steps = 40, warmup = 5, threads = 2, width = 160, height = 120, nodes = 20, seed = 1;
+  bool json = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << "uni_policy_bench: " << a << " needs a value\n";
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      usage();
+      return 0;
+    } else if (a == "--model") model_file = next();
+    else if (a == "--case") which = next();
+    else if (a == "--steps") steps = std::atoi(next().c_str());
+    else if (a == "--warmup") warmup = std::atoi(next().c_str());
+    else if (a == "--threads") threads = std::atoi(next().c_str());
+    else if (a == "--width") width = std::atoi(next().c_str());
+    else if (a == "--height") height = std::atoi(next().c_str());
+    else if (a == "--nodes") nodes = std::atoi(next().c_str());
+    else if (a == "--seed") seed = std::atoi(next().c_str());
+    else if (a == "--json") json = true;
+    else {
+      std::cerr << "uni_policy_bench: unknown argument '" << a << "' (--help)\n";
+      return 2;
+    }
+  }
+  if (model_file.empty() || (which != "single" && which != "topomap") || steps <= 0 || warmup < 0 || width <= 0 ||
+      height <= 0 || nodes < 2) {
+    usage();
+    return 2;
+  }
+  using namespace uni_nav::policy;
+  std::unique_ptr<Policy> policy;
+  try {
+    LoadOptions lo;
+    lo.intra_op_threads = threads;
+    PolicyOptions po;
+    po.stale_timeout = 1e9;  // frames are fed synthetically
+    policy = std::make_unique<Policy>(PolicyModel::load(model_file, lo), po);
+  } catch (const std::exception& e) {
+    std::cerr << "uni_policy_bench: " << e.what() << "\n";
+    return 2;
+  }
+  std::mt19937 rng(seed);
+  if (which == "single") {
+    policy->setGoal(randomFrame(rng, width, height));
+  } else {
+    std::vector<cv::Mat> map;
+    for (int i = 0; i < nodes; ++i) map.push_back(randomFrame(rng, width, height));
+    // Start mid-map so that the window is the full 2*radius+1 nodes.
+    policy->setTopomap(map, -1, nodes / 2);
+  }
+  std::vector<cv::Mat> frames;
+  for (int i = 0; i < 16; ++i) frames.push_back(randomFrame(rng, width, height));
+  std::vector<double> step_ms, encode_ms, goal_ms, decode_ms;
+  double t = 0.0;
+  int produced = 0, encoded = 0, goals = 0, window = 0;
+  const int total = warmup + steps;
+  for (int k = 0; k < total + 64 && static_cast<int>(step_ms.size()) < steps; ++k) {
+    t += 0.25;
+    const auto start = std::chrono::steady_clock::now();
+    policy->addFrame(t, frames[k % frames.size()]);
+    PolicyStep s = policy->step(t);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (!s.produced) continue;  // context still filling
+    if (++produced <= warmup) continue;
+    if (which == "topomap" && s.topomap.valid) {
+      // Keep localisation in the middle of the map: the window stays 9 nodes wide.
+      window = s.topomap.window_end - s.topomap.window_start;
+    }
+    step_ms.push_back(ms);
+    encode_ms.push_back(s.timing.encode_ms);
+    goal_ms.push_back(s.timing.goal_ms);
+    decode_ms.push_back(s.timing.decode_ms);
+    encoded += s.timing.frames_encoded;
+    goals += s.timing.goals_encoded;
+  }
+  if (step_ms.empty()) {
+    std::cerr << "uni_policy_bench: the policy never produced a prediction\n";
+    return 1;
+  }
+  const double n = static_cast<double>(step_ms.size());
+  std::printf("%s %s: %zu steps, median %.2f ms, p90 %.2f ms (encode %.2f, goals %.2f, decode/sample %.2f ms); "
+              "%.2f frame encodings and %.2f goal encodings per step%s\n",
+              toString(policy->info().type), which.c_str(), step_ms.size(), percentile(step_ms, 0.5),
+              percentile(step_ms, 0.9), percentile(encode_ms, 0.5), percentile(goal_ms, 0.5),
+              percentile(decode_ms, 0.5), encoded / n, goals / n,
+              which == "topomap" ? (", window " + std::to_string(window) + " nodes").c_str() : "");
+  if (json)
+    std::printf("{\"impl\": \"cpp\", \"model\": \"%s\", \"case\": \"%s\", \"threads\": %d, \"steps\": %zu, "
+                "\"median_ms\": %.3f, \"p90_ms\": %.3f, \"window\": %d}\n",
+                toString(policy->info().type), which.c_str(), threads, step_ms.size(), percentile(step_ms, 0.5),
+                percentile(step_ms, 0.9), which == "topomap" ? window : 1);
+  return 0;
+}
