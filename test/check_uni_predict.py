@@ -82,7 +82,9 @@ def main():
         check(rows[0]["produced"] == "0" and "context not full" in rows[0]["reason"], "vint: first step predicted")
         first = float(produced[0]["step_time"]) - float(rows[0]["step_time"]) if produced else -1
         check(abs(first - 1.25) < 0.3, "vint: first prediction %.2f s after the first frame (context 1.25 s)" % first)
-        check(all(r["frames_encoded"] in ("1",) for r in produced), "vint: a step encoded more than its new frame")
+        # The first full context encodes its 6 frames; every later step only its new frame (the encoding cache).
+        check(produced and produced[0]["frames_encoded"] == "6", "vint: first full context not encoded once")
+        check(all(r["frames_encoded"] == "1" for r in produced[1:]), "vint: a step encoded more than its new frame")
         check("RANDOM-INITIALISED" in out, "vint: summary does not flag the random model")
     # GNM on a topological map: the closest node is reported and stays in the map.
     prefix = os.path.join(work, "gnm")

@@ -19,7 +19,8 @@ def main():
     tool, recording, out = sys.argv[1:]
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     tmp = out + ".tmp.bag"
-    subprocess.run([tool, recording, tmp, "--start", "20", "--end", "32", "--quiet",
+    # uni_synth's recording clock starts at 123456 s: 20 s .. 32 s into the sample.
+    subprocess.run([tool, recording, tmp, "--start", "123476", "--end", "123488", "--quiet",
                     "--exclude", "/camera/depth/image,/camera/depth/calibration,/camera/depth/confidence,/imu,/gps,/audio"],
                    check=True)
     with rosbag.Bag(tmp, "a") as bag:

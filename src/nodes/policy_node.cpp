@@ -497,9 +497,12 @@ class PolicyNode {
     overlay_pub_.publish(msg);
   }
 
+  // Logs when the kind of reason changes (not its numbers, e.g. a growing frame age).
   void noteReason(const std::string& reason) {
-    if (reason == status_) return;
     status_ = reason;
+    const std::string key = reason.substr(0, reason.find_first_of("0123456789"));
+    if (key == logged_key_) return;
+    logged_key_ = key;
     if (reason == "publishing")
       ROS_INFO("policy_node: publishing waypoints");
     else
@@ -570,7 +573,7 @@ class PolicyNode {
   cv::Mat newest_rgb_;
   std::string newest_frame_id_;
   policy::PolicyStep last_;
-  std::string status_ = "starting";
+  std::string status_ = "starting", logged_key_;
   uint64_t steps_ = 0, published_ = 0, bad_frames_ = 0;
   std::deque<double> latency_ms_, step_ms_;
   bool reached_published_ = false, last_reached_ = false;

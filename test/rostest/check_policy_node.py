@@ -16,6 +16,8 @@ import unittest
 import rosbag
 import rospy
 import rostest
+import tf2_ros
+from geometry_msgs.msg import TransformStamped
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from sensor_msgs.msg import CompressedImage, Image
@@ -27,8 +29,22 @@ IMAGE_TOPIC = "/camera/rgb/image_raw/compressed"
 
 
 class PolicyNodeTest(unittest.TestCase):
-    def test_policy_node(self):
+    @classmethod
+    def setUpClass(cls):
         rospy.init_node("check_policy_node")
+
+    def test_policy_node(self):
+        # base_link on the ground 0.40 m below and 0.30 m behind the camera body frame (x forward, z up).
+        broadcaster = tf2_ros.StaticTransformBroadcaster()
+        t = TransformStamped()
+        t.header.stamp = rospy.Time(0)
+        t.header.frame_id = "camera"
+        t.child_frame_id = "base_link"
+        t.transform.translation.x = -0.30
+        t.transform.translation.z = -0.40
+        t.transform.rotation.w = 1.0
+        broadcaster.sendTransform(t)
+        self.broadcaster = broadcaster
         bag_path = rospy.get_param("~bag")
         stamps = []
         for _, msg, _ in rosbag.Bag(bag_path).read_messages(topics=[IMAGE_TOPIC]):
