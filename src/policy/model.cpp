@@ -214,6 +214,16 @@ std::unique_ptr<PolicyModel> PolicyModel::load(const std::string& path, const Lo
       throw error(path, std::string("a ") + toString(info.type) + " policy needs the entry point '" + m +
                             "', which the file lacks (exported by an older or foreign tool?)");
   impl->module.eval();
+  if (options.optimize) {
+    try {
+      torch::jit::Module frozen = torch::jit::freeze(impl->module, needed);
+      impl->module = torch::jit::optimize_for_inference(frozen, needed);
+    } catch (const std::exception& e) {
+      std::string what = e.what();
+      throw error(path, "freezing / optimising the module failed (LoadOptions::optimize = false skips it): " +
+                            what.substr(0, what.find('\n')));
+    }
+  }
   std::unique_ptr<PolicyModel> model(new PolicyModel(path, std::move(info), std::move(impl)));
   try {
     model->warmup(std::max(1, options.warmup_runs));

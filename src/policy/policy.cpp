@@ -151,6 +151,11 @@ void Policy::setTopomap(const std::vector<cv::Mat>& nodes, int goal_node, int st
   navigator_start_ = start_node;
 }
 
+void Policy::relocalize(int node) {
+  if (!navigator_) throw std::invalid_argument("relocalize: no topological map loaded");
+  navigator_->reset(node);
+}
+
 void Policy::clearGoal() {
   goal_images_.clear();
   topomap_ = false;

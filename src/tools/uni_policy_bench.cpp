@@ -20,7 +20,7 @@ namespace {
 void usage() {
   std::cout <<
       R"(usage: uni_policy_bench --model FILE.pt [--case single|topomap] [--steps N] [--warmup N] [--threads T]
-                        [--width W --height H] [--nodes N] [--seed S] [--json]
+                        [--width W --height H] [--nodes N] [--seed S] [--optimize] [--json]
 
 Per-step latency of the C++ policy path: camera frames arrive 0.25 s apart (capture time), each step preprocesses
 the newest frame (PIL-compatible bicubic), encodes it once (encoding cache), encodes the goal(s) against it and
@@ -31,7 +31,9 @@ decodes (GNM/ViNT) or runs the 10-step DDPM with 8 samples (NoMaD).
   --steps N        measured steps (default 40), after --warmup N (default 5)
   --threads T      torch intra-op threads (default 2); OpenBLAS, if torch uses it, is pinned to 1 thread
   --width/--height camera frame size (default 160x120, the reference deployment's camera)
-  --nodes N        topological map size (default 20; the window is 9 nodes inside it)
+  --nodes N        topological map size (default 9: localisation is held at node 4 before every step, so
+                   every step scores the same 9-node window, as scripts/bench_policy_reference.py does)
+  --optimize       freeze + torch.jit.optimize_for_inference at load (LoadOptions::optimize)
   --json           print one JSON line {"median_ms":..,"p90_ms":..,...} as the last line
 )";
 }
@@ -55,8 +57,8 @@ cv::Mat randomFrame(std::mt19937& rng, int w, int h) {
 
 int main(int argc, char** argv) {
   std::string model_file, which = "single";
-  int steps = 40, warmup = 5, threads = 2, width = 160, height = 120, nodes = 20, seed = 1;
-  bool json = false;
+  int steps = 40, warmup = 5, threads = 2, width = 160, height = 120, nodes = 9, seed = 1;
+  bool json = false, optimize = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -79,6 +81,7 @@ int main(int argc, char** argv) {
     else if (a == "--nodes") nodes = std::atoi(next().c_str());
     else if (a == "--seed") seed = std::atoi(next().c_str());
     else if (a == "--json") json = true;
+    else if (a == "--optimize") optimize = true;
     else {
       std::cerr << "uni_policy_bench: unknown argument '" << a << "' (--help)\n";
       return 2;
@@ -94,6 +97,7 @@ int main(int argc, char** argv) {
   try {
     LoadOptions lo;
     lo.intra_op_threads = threads;
+    lo.optimize = optimize;
     PolicyOptions po;
     po.stale_timeout = 1e9;  // frames are fed synthetically
     policy = std::make_unique<Policy>(PolicyModel::load(model_file, lo), po);
@@ -107,8 +111,7 @@ int main(int argc, char** argv) {
   } else {
     std::vector<cv::Mat> map;
     for (int i = 0; i < nodes; ++i) map.push_back(randomFrame(rng, width, height));
-    // Start mid-map so that the window is the full 2*radius+1 nodes.
-    policy->setTopomap(map, -1, nodes / 2);
+    policy->setTopomap(map, -1, std::min(4, nodes - 1));
   }
   std::vector<cv::Mat> frames;
   for (int i = 0; i < 16; ++i) frames.push_back(randomFrame(rng, width, height));
@@ -119,6 +122,7 @@ int main(int argc, char** argv) {
   for (int k = 0; k < total + 64 && static_cast<int>(step_ms.size()) < steps; ++k) {
     t += 0.25;
     const auto start = std::chrono::steady_clock::now();
+    if (which == "topomap") policy->relocalize(std::min(4, nodes - 1));
     policy->addFrame(t, frames[k % frames.size()]);
     PolicyStep s = policy->step(t);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

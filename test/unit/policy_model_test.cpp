@@ -50,9 +50,10 @@ std::vector<float> readFloats(const nlohmann::json& spec) {
   return v;
 }
 
-std::unique_ptr<PolicyModel> loadModel(const nlohmann::json& j) {
+std::unique_ptr<PolicyModel> loadModel(const nlohmann::json& j, bool optimize = false) {
   LoadOptions o;
   o.intra_op_threads = 2;
+  o.optimize = optimize;
   return PolicyModel::load(vectorsDir() + "/" + j["model_file"].get<std::string>(), o);
 }
 
@@ -70,10 +71,10 @@ double maxAbs(const std::vector<float>& a, const std::vector<double>& b) {
   return m;
 }
 
-void checkGoalConditioned(const std::string& name) {
+void checkGoalConditioned(const std::string& name, bool optimize = false) {
   const nlohmann::json j = manifest(name);
   ASSERT_FALSE(j.is_null());
-  auto model = loadModel(j);
+  auto model = loadModel(j, optimize);
   const ModelInfo& info = model->info();
   EXPECT_EQ(toString(info.type), name);
   EXPECT_TRUE(info.random_init);
@@ -116,6 +117,11 @@ void checkGoalConditioned(const std::string& name) {
 
 TEST(PolicyModel, GnmMatchesReference) { checkGoalConditioned("gnm"); }
 TEST(PolicyModel, VintMatchesReference) { checkGoalConditioned("vint"); }
+// LoadOptions::optimize (freeze + optimize_for_inference, BatchNorm folded) keeps the reference's numerics.
+TEST(PolicyModel, OptimizedGnmAndVintMatchReference) {
+  checkGoalConditioned("gnm", true);
+  checkGoalConditioned("vint", true);
+}
 
 TEST(PolicyModel, NomadMatchesReferenceWithFixedNoise) {
   const nlohmann::json j = manifest("nomad");

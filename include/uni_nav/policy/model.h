@@ -64,6 +64,10 @@ struct LoadOptions {
   /// leave it.
   int blas_threads = 1;
   int warmup_runs = 2;  ///< dummy passes through every entry point at load (also checks their shapes)
+  /// Freeze the module and apply torch.jit.optimize_for_inference (BatchNorm folded into the convolutions, oneDNN
+  /// layouts). Results stay within 1e-4 of the exported graph; on the 2-core test machine it was not consistently
+  /// faster (uni_policy_bench --no-optimize compares), so it is off by default.
+  bool optimize = false;
 };
 
 /// One encoder output row (E floats), kept on the model's device.

@@ -105,6 +105,8 @@ class Policy {
   /// (or start_node).
   void setTopomap(const std::vector<cv::Mat>& nodes, int goal_node = -1, int start_node = 0);
   void clearGoal();
+  /// Topological map: localisation restarts at `node` (hysteresis state forgotten). Throws without a map.
+  void relocalize(int node);
   bool hasGoal() const { return !goal_images_.empty(); }
   size_t topomapSize() const { return topomap_ ? goal_images_.size() : 0; }
   /// NoMaD only (navigate needs a goal; explore masks it). Throws std::invalid_argument for other models.
