@@ -5,7 +5,11 @@ base_frame: base_link       # frame of the published waypoints (REP-105)
 camera_frame: ""            # "" = the image header's frame_id; tf must connect it to base_frame
 rate: 4.0                   # Hz policy steps (the models were trained at 4 Hz)
 device: cpu                 # cpu | cuda | cuda:N (when the LibTorch build has CUDA)
-intra_op_threads: 2         # torch intra-op threads; OpenBLAS, if torch uses it, is pinned to 1 thread
+intra_op_threads: 1         # torch intra-op threads per batch worker; OpenBLAS, if torch uses it, is pinned to 1
+batch_workers: 2            # threads sharing each batch (goals of the map window, new frames, NoMaD samples); on 2
+                            # cores 2 workers x 1 thread ran about 2x faster than 1 worker x 2 threads
+optimize: auto              # auto | on | off: freeze + optimize_for_inference at load (auto: GNM and ViNT, whose
+                            # BatchNorm folds into the convolutions; not NoMaD)
 mode: navigate              # navigate | explore (NoMaD only: goal masked)
 goal_image: ""              # a goal image file at start-up (or call ~set_goal)
 topomap_dir: ""             # a topological map directory at start-up (uni_topomap; or call ~load_topomap)

@@ -98,7 +98,9 @@ struct NodeOptions {
   std::string camera_frame;  ///< "" = the image header's frame_id
   double rate = 4.0;
   std::string device = "cpu";
-  int intra_op_threads = 2;
+  int intra_op_threads = 1;
+  int batch_workers = 2;
+  std::string optimize = "auto";
   std::string mode = "navigate";
   std::string goal_image;
   std::string topomap_dir;
@@ -138,11 +140,11 @@ class PolicyNode {
     step_thread_ = std::thread([this] {
       while (ros::ok()) step_queue_.callAvailable(ros::WallDuration(0.05));
     });
-    ROS_INFO("policy_node: %s from '%s'%s on %s, %d intra-op thread(s), %.1f Hz, context %d frames %s, waypoint "
+    ROS_INFO("policy_node: %s from '%s'%s on %s, %d batch worker(s) x %d intra-op thread(s), %.1f Hz, context %d frames %s, waypoint "
              "spacing %.3f m/unit, tracking waypoint %d, base frame '%s', input %s",
              model_name_.c_str(), o_.model_file.c_str(),
              info.random_init ? " (RANDOM-INITIALISED: predictions are meaningless)" : "",
-             policy_->model().deviceName().c_str(), o_.intra_op_threads, o_.rate, info.frames(),
+             policy_->model().deviceName().c_str(), o_.batch_workers, o_.intra_op_threads, o_.rate, info.frames(),
              policy_->options().context.mode == policy::ContextMode::kCameraRate ? "at the camera rate (reference behaviour)"
                                                      : ("every " + std::to_string(policy_->options().context.spacing) +
                                                         " s by capture time").c_str(),
@@ -596,6 +598,8 @@ int main(int argc, char** argv) {
   params.get("rate", o.rate);
   params.get("device", o.device);
   params.get("intra_op_threads", o.intra_op_threads);
+  params.get("batch_workers", o.batch_workers);
+  params.get("optimize", o.optimize);
   params.get("mode", o.mode);
   params.get("goal_image", o.goal_image);
   params.get("topomap_dir", o.topomap_dir);
@@ -627,6 +631,11 @@ int main(int argc, char** argv) {
     problems.push_back("~image_transport must be \"compressed\" or \"raw\" (got \"" + o.image_transport + "\")");
   if (o.base_frame.empty()) problems.push_back("~base_frame must not be empty");
   if (!(o.rate > 0.0 && o.rate <= 100.0)) problems.push_back("~rate must be in (0, 100] Hz");
+  if (o.intra_op_threads < 1 || o.intra_op_threads > 64) problems.push_back("~intra_op_threads must be in [1, 64]");
+  if (o.batch_workers < 1 || o.batch_workers > 64) problems.push_back("~batch_workers must be in [1, 64]");
+  uni_nav::policy::Optimize optimize_mode;
+  if (!uni_nav::policy::parseOptimize(o.optimize, &optimize_mode))
+    problems.push_back("~optimize must be \"auto\", \"on\" or \"off\" (got \"" + o.optimize + "\")");
   if (!uni_nav::policy::parseContextMode(context_mode, &po.context.mode))
     problems.push_back("~context_mode must be \"timestamp\" or \"camera_rate\" (got \"" + context_mode + "\")");
   if (!uni_nav::policy::parseWaypointScaling(scaling, &po.scaling))
@@ -646,6 +655,8 @@ int main(int argc, char** argv) {
     uni_nav::policy::LoadOptions lo;
     lo.device = o.device;
     lo.intra_op_threads = o.intra_op_threads;
+    lo.batch_workers = o.batch_workers;
+    uni_nav::policy::parseOptimize(o.optimize, &lo.optimize);
     auto model = uni_nav::policy::PolicyModel::load(o.model_file, lo);
     policy = std::make_unique<uni_nav::policy::Policy>(std::move(model), po);
   } catch (const std::exception& e) {

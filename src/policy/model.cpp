@@ -8,6 +8,8 @@
 
 #include <cstring>
 #include <fstream>
+#include <functional>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <utility>
@@ -37,6 +39,25 @@ std::vector<float> Encoding::values() const {
 struct PolicyModel::Impl {
   torch::jit::Module module;
   c10::Device device{c10::kCPU};
+  int workers = 1;
+
+  /// Runs the jobs, up to `workers` at a time: the last on the calling thread, the others on threads that use the
+  /// process's intra-op thread count and inference mode. Exceptions are rethrown here.
+  void run(std::vector<std::function<void()>>& jobs) {
+    if (jobs.empty()) return;
+    std::vector<std::future<void>> others;
+    for (size_t i = 0; i + 1 < jobs.size(); ++i)
+      others.push_back(std::async(std::launch::async, [&job = jobs[i]] {
+        at::init_num_threads();
+        c10::InferenceMode guard;
+        job();
+      }));
+    {
+      c10::InferenceMode guard;
+      jobs.back()();
+    }
+    for (auto& f : others) f.get();
+  }
 };
 
 namespace {
@@ -102,6 +123,14 @@ std::vector<Encoding> rowsOf(const at::Tensor& t, int encoding_size, const char*
 }
 
 }  // namespace
+
+bool parseOptimize(const std::string& text, Optimize* out) {
+  if (text == "auto") *out = Optimize::kAuto;
+  else if (text == "on") *out = Optimize::kOn;
+  else if (text == "off") *out = Optimize::kOff;
+  else return false;
+  return true;
+}
 
 ModelInfo parseModelInfo(const std::string& text) {
   nlohmann::json j;
@@ -183,6 +212,9 @@ std::unique_ptr<PolicyModel> PolicyModel::load(const std::string& path, const Lo
     throw error(path, "device '" + options.device + "' requested but this LibTorch build or machine has no CUDA");
   setBlasThreads(options.blas_threads);
   if (options.intra_op_threads > 0) at::set_num_threads(options.intra_op_threads);
+  if (options.batch_workers < 1 || options.batch_workers > 64)
+    throw error(path, "batch_workers must be in [1, 64] (got " + std::to_string(options.batch_workers) + ")");
+  impl->workers = options.batch_workers;
 
   torch::jit::ExtraFilesMap extra{{kMetadataName, ""}};
   try {
@@ -214,13 +246,15 @@ std::unique_ptr<PolicyModel> PolicyModel::load(const std::string& path, const Lo
       throw error(path, std::string("a ") + toString(info.type) + " policy needs the entry point '" + m +
                             "', which the file lacks (exported by an older or foreign tool?)");
   impl->module.eval();
-  if (options.optimize) {
+  const bool optimize = options.optimize == Optimize::kOn ||
+                        (options.optimize == Optimize::kAuto && info.type != ModelType::kNomad);
+  if (optimize) {
     try {
       torch::jit::Module frozen = torch::jit::freeze(impl->module, needed);
       impl->module = torch::jit::optimize_for_inference(frozen, needed);
     } catch (const std::exception& e) {
       std::string what = e.what();
-      throw error(path, "freezing / optimising the module failed (LoadOptions::optimize = false skips it): " +
+      throw error(path, "freezing / optimising the module failed (optimize off skips it): " +
                             what.substr(0, what.find('\n')));
     }
   }
@@ -265,39 +299,82 @@ void PolicyModel::warmup(int runs) {
   }
 }
 
+namespace {
+
+/// [begin, end) of share k of n items over w workers.
+std::pair<size_t, size_t> share(size_t n, size_t w, size_t k) { return {n * k / w, n * (k + 1) / w}; }
+
+}  // namespace
+
+PolicyModel::Encoded PolicyModel::encodeObservationAndGoals(const std::vector<Image>& frames,
+                                                            const std::vector<Image>& current,
+                                                            const std::vector<Image>& goals) {
+  const bool per_frame = info_.per_frame_encoding;
+  if (!per_frame && !frames.empty() && static_cast<int>(frames.size()) != info_.frames())
+    throw ModelError("encodeContext: needs " + std::to_string(info_.frames()) + " frames");
+  const int current_frames = per_frame ? 1 : info_.frames();
+  if (!goals.empty() && static_cast<int>(current.size()) != current_frames)
+    throw ModelError("encodeGoals: the current observation must be " + std::to_string(current_frames) + " frame(s)");
+  // Work items: each frame (GNM: the one stack) and each goal; shared out in order over the workers.
+  const size_t n_obs = per_frame ? frames.size() : (frames.empty() ? 0 : 1);
+  const size_t n = n_obs + goals.size();
+  Encoded out;
+  if (n == 0) return out;
+  const size_t w = std::min<size_t>(static_cast<size_t>(impl_->workers), n);
+  std::vector<at::Tensor> obs_parts(w), goal_parts(w);
+  std::vector<std::function<void()>> jobs;
+  for (size_t k = 0; k < w; ++k) {
+    const auto [begin, end] = share(n, w, k);
+    jobs.push_back([&, k, begin = begin, end = end] {
+      const size_t ob = std::min(begin, n_obs), oe = std::min(end, n_obs);
+      if (oe > ob) {
+        if (per_frame) {
+          std::vector<Image> part(frames.begin() + ob, frames.begin() + oe);
+          obs_parts[k] = impl_->module.get_method("encode_frames")({stackImages(part, info_, impl_->device)}).toTensor();
+        } else {
+          obs_parts[k] = impl_->module.get_method("encode_context")(
+                             {stackImages(frames, info_, impl_->device, info_.frames())}).toTensor();
+        }
+      }
+      const size_t gb = std::max(begin, n_obs) - n_obs, ge = std::max(end, n_obs) - n_obs;
+      if (ge > gb) {
+        std::vector<Image> part(goals.begin() + gb, goals.begin() + ge);
+        const int64_t m = static_cast<int64_t>(part.size());
+        at::Tensor cur = stackImages(current, info_, impl_->device, current_frames).expand({m, -1, -1, -1});
+        goal_parts[k] = impl_->module.get_method("encode_goal")({cur, stackImages(part, info_, impl_->device)})
+                            .toTensor();
+      }
+    });
+  }
+  impl_->run(jobs);
+  auto gather = [&](std::vector<at::Tensor>& parts, const char* what) {
+    std::vector<at::Tensor> defined;
+    for (auto& t : parts)
+      if (t.defined()) defined.push_back(t);
+    return defined.empty() ? std::vector<Encoding>() : rowsOf(at::cat(defined), info_.encoding_size, what);
+  };
+  out.frames = gather(obs_parts, per_frame ? "encode_frames" : "encode_context");
+  out.goals = gather(goal_parts, "encode_goal");
+  return out;
+}
+
 std::vector<Encoding> PolicyModel::encodeFrames(const std::vector<Image>& frames) {
   if (!info_.per_frame_encoding) throw ModelError("encodeFrames: a GNM policy encodes whole context stacks");
-  if (frames.empty()) return {};
-  c10::InferenceMode guard;
-  at::Tensor x = stackImages(frames, info_, impl_->device);
-  at::Tensor y = impl_->module.get_method("encode_frames")({x}).toTensor();
-  auto out = rowsOf(y, info_.encoding_size, "encode_frames");
-  return out;
+  return encodeObservationAndGoals(frames, {}, {}).frames;
 }
 
 Encoding PolicyModel::encodeContext(const std::vector<Image>& stack) {
   if (info_.per_frame_encoding) throw ModelError("encodeContext: only GNM encodes context stacks");
   if (static_cast<int>(stack.size()) != info_.frames())
     throw ModelError("encodeContext: needs " + std::to_string(info_.frames()) + " frames");
-  c10::InferenceMode guard;
-  at::Tensor x = stackImages(stack, info_, impl_->device, info_.frames());
-  at::Tensor y = impl_->module.get_method("encode_context")({x}).toTensor();
-  auto out = rowsOf(y, info_.encoding_size, "encode_context");
-  return out.at(0);
+  return encodeObservationAndGoals(stack, {}, {}).frames.at(0);
 }
 
 std::vector<Encoding> PolicyModel::encodeGoals(const std::vector<Image>& current, const std::vector<Image>& goals) {
   const int current_frames = info_.per_frame_encoding ? 1 : info_.frames();
   if (static_cast<int>(current.size()) != current_frames)
     throw ModelError("encodeGoals: the current observation must be " + std::to_string(current_frames) + " frame(s)");
-  if (goals.empty()) return {};
-  c10::InferenceMode guard;
-  const int64_t n = static_cast<int64_t>(goals.size());
-  at::Tensor cur = stackImages(current, info_, impl_->device, current_frames).expand({n, -1, -1, -1});
-  at::Tensor g = stackImages(goals, info_, impl_->device);
-  at::Tensor y = impl_->module.get_method("encode_goal")({cur, g}).toTensor();
-  auto out = rowsOf(y, info_.encoding_size, "encode_goal");
-  return out;
+  return encodeObservationAndGoals({}, current, goals).goals;
 }
 
 std::vector<RawPrediction> PolicyModel::decode(const std::vector<Encoding>& context,
@@ -368,12 +445,23 @@ std::vector<float> PolicyModel::predictNoise(const std::vector<float>& samples, 
   const size_t per = static_cast<size_t>(info_.len_traj_pred) * 2;
   if (batch <= 0 || samples.size() != per * batch) throw ModelError("predictNoise: samples must be batch x L x 2");
   if (!cond.valid()) throw ModelError("predictNoise: invalid conditioning");
-  c10::InferenceMode guard;
-  at::Tensor x = at::from_blob(const_cast<float*>(samples.data()), {batch, info_.len_traj_pred, 2}, at::kFloat)
-                     .to(impl_->device);
-  at::Tensor t = at::full({batch}, timestep, at::TensorOptions().dtype(at::kLong).device(impl_->device));
-  at::Tensor c = cond.data()->row.unsqueeze(0).expand({batch, -1});
-  at::Tensor y = impl_->module.get_method("predict_noise")({x, t, c}).toTensor().to(at::kCPU).contiguous();
+  const size_t w = std::min<size_t>(static_cast<size_t>(impl_->workers), static_cast<size_t>(batch));
+  std::vector<at::Tensor> parts(w);
+  std::vector<std::function<void()>> jobs;
+  for (size_t k = 0; k < w; ++k) {
+    const auto [begin, end] = share(static_cast<size_t>(batch), w, k);
+    jobs.push_back([&, k, begin = begin, end = end] {
+      const int64_t m = static_cast<int64_t>(end - begin);
+      at::Tensor x = at::from_blob(const_cast<float*>(samples.data()) + begin * per, {m, info_.len_traj_pred, 2},
+                                   at::kFloat)
+                         .to(impl_->device);
+      at::Tensor t = at::full({m}, timestep, at::TensorOptions().dtype(at::kLong).device(impl_->device));
+      at::Tensor c = cond.data()->row.unsqueeze(0).expand({m, -1});
+      parts[k] = impl_->module.get_method("predict_noise")({x, t, c}).toTensor();
+    });
+  }
+  impl_->run(jobs);
+  at::Tensor y = at::cat(parts).to(at::kCPU).contiguous();
   if (y.numel() != static_cast<int64_t>(samples.size())) throw ModelError("predict_noise returned " + c10::str(y.sizes()));
   return std::vector<float>(y.data_ptr<float>(), y.data_ptr<float>() + y.numel());
 }

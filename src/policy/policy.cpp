@@ -269,32 +269,6 @@ PolicyStep Policy::step(double now) {
   std::vector<PolicyModel::Image> stack;
   for (int64_t id : ctx.frame_ids) stack.push_back(frames_.at(id).image.data());
   const PolicyModel::Image current = stack.back();
-  const auto te = Clock::now();
-  std::vector<Encoding> context;
-  if (info.per_frame_encoding) {
-    std::vector<PolicyModel::Image> missing;
-    std::vector<int64_t> missing_ids;
-    for (int64_t id : ctx.frame_ids)
-      if (!frame_cache_.count(id)) {
-        missing.push_back(frames_.at(id).image.data());
-        missing_ids.push_back(id);
-      }
-    if (!missing.empty()) {
-      std::vector<Encoding> enc = model_->encodeFrames(missing);
-      for (size_t i = 0; i < enc.size(); ++i) frame_cache_[missing_ids[i]] = enc[i];
-    }
-    out.timing.frames_encoded = static_cast<int>(missing.size());
-    for (int64_t id : ctx.frame_ids) context.push_back(frame_cache_.at(id));
-  } else {
-    if (ctx.frame_ids != gnm_context_ids_) {
-      gnm_context_encoding_ = model_->encodeContext(stack);
-      gnm_context_ids_ = ctx.frame_ids;
-      out.timing.frames_encoded = static_cast<int>(stack.size());
-    }
-    context.push_back(gnm_context_encoding_);
-  }
-  out.timing.encode_ms = msSince(te);
-
   // Goals: one image, or the localisation window of the topological map.
   int window_start = 0;
   std::vector<PolicyModel::Image> goals;
@@ -306,12 +280,38 @@ PolicyStep Policy::step(double now) {
       goals.push_back(goal_images_[0].data());
     }
   }
-  const auto tg = Clock::now();
+  // The frames without a cached encoding (GNM: the stack when the context changed) and the goals, in one batch
+  // shared out over the model's workers.
+  const auto te = Clock::now();
+  std::vector<PolicyModel::Image> missing;
+  std::vector<int64_t> missing_ids;
+  if (info.per_frame_encoding) {
+    for (int64_t id : ctx.frame_ids)
+      if (!frame_cache_.count(id)) {
+        missing.push_back(frames_.at(id).image.data());
+        missing_ids.push_back(id);
+      }
+  } else if (ctx.frame_ids != gnm_context_ids_) {
+    missing = stack;
+  }
   const std::vector<PolicyModel::Image> current_input =
       info.per_frame_encoding ? std::vector<PolicyModel::Image>{current} : stack;
-  std::vector<Encoding> goal_enc = goals.empty() ? std::vector<Encoding>() : model_->encodeGoals(current_input, goals);
+  PolicyModel::Encoded enc = model_->encodeObservationAndGoals(missing, current_input, goals);
+  std::vector<Encoding> context;
+  if (info.per_frame_encoding) {
+    for (size_t i = 0; i < enc.frames.size(); ++i) frame_cache_[missing_ids[i]] = enc.frames[i];
+    for (int64_t id : ctx.frame_ids) context.push_back(frame_cache_.at(id));
+  } else {
+    if (!missing.empty()) {
+      gnm_context_encoding_ = enc.frames.at(0);
+      gnm_context_ids_ = ctx.frame_ids;
+    }
+    context.push_back(gnm_context_encoding_);
+  }
+  std::vector<Encoding>& goal_enc = enc.goals;
+  out.timing.frames_encoded = static_cast<int>(missing.size());
   out.timing.goals_encoded = static_cast<int>(goal_enc.size());
-  out.timing.goal_ms = msSince(tg);
+  out.timing.encode_ms = msSince(te);  // observation and goals together
 
   const auto td = Clock::now();
   std::vector<float> distances;

@@ -19,8 +19,8 @@ namespace {
 
 void usage() {
   std::cout <<
-      R"(usage: uni_policy_bench --model FILE.pt [--case single|topomap] [--steps N] [--warmup N] [--threads T]
-                        [--width W --height H] [--nodes N] [--seed S] [--optimize] [--json]
+      R"(usage: uni_policy_bench --model FILE.pt [--case single|topomap] [--steps N] [--warmup N] [--threads T] [--workers W]
+                        [--width W --height H] [--nodes N] [--seed S] [--optimize auto|on|off] [--json]
 
 Per-step latency of the C++ policy path: camera frames arrive 0.25 s apart (capture time), each step preprocesses
 the newest frame (PIL-compatible bicubic), encodes it once (encoding cache), encodes the goal(s) against it and
@@ -29,11 +29,13 @@ decodes (GNM/ViNT) or runs the 10-step DDPM with 8 samples (NoMaD).
   --case single    one goal image (default)
   --case topomap   a topological map; every step localises over the window of 2*radius+1 = 9 nodes
   --steps N        measured steps (default 40), after --warmup N (default 5)
-  --threads T      torch intra-op threads (default 2); OpenBLAS, if torch uses it, is pinned to 1 thread
+  --threads T      threads in all (default 2): --workers W batch workers with T / W torch intra-op threads
+                   each; OpenBLAS, if torch uses it, is pinned to 1 thread
+  --workers W      batch workers (default 2; 1: one worker with T intra-op threads)
   --width/--height camera frame size (default 160x120, the reference deployment's camera)
   --nodes N        topological map size (default 9: localisation is held at node 4 before every step, so
                    every step scores the same 9-node window, as scripts/bench_policy_reference.py does)
-  --optimize       freeze + torch.jit.optimize_for_inference at load (LoadOptions::optimize)
+  --optimize M     auto|on|off: freeze + torch.jit.optimize_for_inference at load (default auto: GNM, ViNT)
   --json           print one JSON line {"median_ms":..,"p90_ms":..,...} as the last line
 )";
 }
@@ -57,8 +59,9 @@ cv::Mat randomFrame(std::mt19937& rng, int w, int h) {
 
 int main(int argc, char** argv) {
   std::string model_file, which = "single";
-  int steps = 40, warmup = 5, threads = 2, width = 160, height = 120, nodes = 9, seed = 1;
-  bool json = false, optimize = false;
+  int steps = 40, warmup = 5, threads = 2, workers = 2, width = 160, height = 120, nodes = 9, seed = 1;
+  bool json = false;
+  std::string optimize = "auto";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -76,12 +79,13 @@ int main(int argc, char** argv) {
     else if (a == "--steps") steps = std::atoi(next().c_str());
     else if (a == "--warmup") warmup = std::atoi(next().c_str());
     else if (a == "--threads") threads = std::atoi(next().c_str());
+    else if (a == "--workers") workers = std::atoi(next().c_str());
     else if (a == "--width") width = std::atoi(next().c_str());
     else if (a == "--height") height = std::atoi(next().c_str());
     else if (a == "--nodes") nodes = std::atoi(next().c_str());
     else if (a == "--seed") seed = std::atoi(next().c_str());
     else if (a == "--json") json = true;
-    else if (a == "--optimize") optimize = true;
+    else if (a == "--optimize") optimize = next();
     else {
       std::cerr << "uni_policy_bench: unknown argument '" << a << "' (--help)\n";
       return 2;
@@ -96,8 +100,9 @@ int main(int argc, char** argv) {
   std::unique_ptr<Policy> policy;
   try {
     LoadOptions lo;
-    lo.intra_op_threads = threads;
-    lo.optimize = optimize;
+    lo.intra_op_threads = std::max(1, threads / std::max(1, workers));
+    lo.batch_workers = std::max(1, workers);
+    if (!parseOptimize(optimize, &lo.optimize)) throw std::invalid_argument("--optimize auto|on|off");
     PolicyOptions po;
     po.stale_timeout = 1e9;  // frames are fed synthetically
     policy = std::make_unique<Policy>(PolicyModel::load(model_file, lo), po);
@@ -115,7 +120,7 @@ int main(int argc, char** argv) {
   }
   std::vector<cv::Mat> frames;
   for (int i = 0; i < 16; ++i) frames.push_back(randomFrame(rng, width, height));
-  std::vector<double> step_ms, encode_ms, goal_ms, decode_ms;
+  std::vector<double> step_ms, encode_ms, decode_ms;
   double t = 0.0;
   int produced = 0, encoded = 0, goals = 0, window = 0;
   const int total = warmup + steps;
@@ -134,7 +139,6 @@ int main(int argc, char** argv) {
     }
     step_ms.push_back(ms);
     encode_ms.push_back(s.timing.encode_ms);
-    goal_ms.push_back(s.timing.goal_ms);
     decode_ms.push_back(s.timing.decode_ms);
     encoded += s.timing.frames_encoded;
     goals += s.timing.goals_encoded;
@@ -144,10 +148,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   const double n = static_cast<double>(step_ms.size());
-  std::printf("%s %s: %zu steps, median %.2f ms, p90 %.2f ms (encode %.2f, goals %.2f, decode/sample %.2f ms); "
+  std::printf("%s %s: %zu steps, median %.2f ms, p90 %.2f ms (encode frames + goals %.2f, decode/sample %.2f ms); "
               "%.2f frame encodings and %.2f goal encodings per step%s\n",
               toString(policy->info().type), which.c_str(), step_ms.size(), percentile(step_ms, 0.5),
-              percentile(step_ms, 0.9), percentile(encode_ms, 0.5), percentile(goal_ms, 0.5),
+              percentile(step_ms, 0.9), percentile(encode_ms, 0.5),
               percentile(decode_ms, 0.5), encoded / n, goals / n,
               which == "topomap" ? (", window " + std::to_string(window) + " nodes").c_str() : "");
   if (json)

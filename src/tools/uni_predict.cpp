@@ -48,7 +48,7 @@ Steps run every 1/--rate s (default 4 Hz) of recorded time on the newest frame, 
   --frame-id F          frame of the waypoints (default base_link); the camera's ground point is at
                         (--camera-x, --camera-y) in it, looking along +x (defaults 0, 0)
   --reference-topomap   the reference's localisation rule without hysteresis
-  --threads T           torch intra-op threads (default 2)
+  --threads T           threads (default 2): T batch workers with one torch intra-op thread each
 Exit status: 0 done, 1 no prediction at all, 2 usage or input error.
 )";
 
@@ -249,7 +249,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<Policy> policy;
   try {
     LoadOptions lo;
-    lo.intra_op_threads = a.threads;
+    lo.intra_op_threads = 1;
+    lo.batch_workers = std::max(1, a.threads);
     PolicyOptions po;
     if (!parseContextMode(a.context_mode, &po.context.mode)) fail("--context-mode timestamp|camera_rate");
     po.center_crop = a.center_crop;

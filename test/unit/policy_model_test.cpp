@@ -52,8 +52,7 @@ std::vector<float> readFloats(const nlohmann::json& spec) {
 
 std::unique_ptr<PolicyModel> loadModel(const nlohmann::json& j, bool optimize = false) {
   LoadOptions o;
-  o.intra_op_threads = 2;
-  o.optimize = optimize;
+  o.optimize = optimize ? Optimize::kOn : Optimize::kOff;
   return PolicyModel::load(vectorsDir() + "/" + j["model_file"].get<std::string>(), o);
 }
 
@@ -117,7 +116,8 @@ void checkGoalConditioned(const std::string& name, bool optimize = false) {
 
 TEST(PolicyModel, GnmMatchesReference) { checkGoalConditioned("gnm"); }
 TEST(PolicyModel, VintMatchesReference) { checkGoalConditioned("vint"); }
-// LoadOptions::optimize (freeze + optimize_for_inference, BatchNorm folded) keeps the reference's numerics.
+// LoadOptions::optimize (freeze + optimize_for_inference, BatchNorm folded; on by default for GNM and ViNT) keeps
+// the reference's numerics.
 TEST(PolicyModel, OptimizedGnmAndVintMatchReference) {
   checkGoalConditioned("gnm", true);
   checkGoalConditioned("vint", true);

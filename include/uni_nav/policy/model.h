@@ -57,17 +57,25 @@ struct ModelInfo {
   size_t imageFloats() const { return static_cast<size_t>(3) * image_width * image_height; }
 };
 
+enum class Optimize { kAuto, kOn, kOff };
+/// Parses "auto" / "on" / "off"; false on anything else.
+bool parseOptimize(const std::string& text, Optimize* out);
+
 struct LoadOptions {
   std::string device = "cpu";  ///< "cpu" or "cuda" / "cuda:N" when the LibTorch build has CUDA
-  int intra_op_threads = 2;    ///< torch intra-op threads (process-wide); <= 0 leaves torch's default
+  /// Threads: `batch_workers` threads each run a share of a batch (the window's goals, the new frames, NoMaD's
+  /// samples) with `intra_op_threads` torch intra-op threads each (process-wide). On 2 cores, 2 workers x 1 thread
+  /// was about 2x faster than 1 worker x 2 threads (oneDNN parallelises these small images poorly).
+  int intra_op_threads = 1;  ///< <= 0 leaves torch's default
+  int batch_workers = 2;     ///< >= 1
   /// OpenBLAS threads when torch links OpenBLAS (process-wide; 1 avoids oversubscribing the torch threads). <= 0:
   /// leave it.
   int blas_threads = 1;
   int warmup_runs = 2;  ///< dummy passes through every entry point at load (also checks their shapes)
   /// Freeze the module and apply torch.jit.optimize_for_inference (BatchNorm folded into the convolutions, oneDNN
-  /// layouts). Results stay within 1e-4 of the exported graph; on the 2-core test machine it was not consistently
-  /// faster (uni_policy_bench --no-optimize compares), so it is off by default.
-  bool optimize = false;
+  /// layouts); results stay within 1e-4 of the exported graph. kAuto: for the BatchNorm models (GNM, ViNT: 2x and
+  /// 1.6x faster on the test machine's window cases), not for NoMaD (GroupNorm, nothing to fold: slower there).
+  Optimize optimize = Optimize::kAuto;
 };
 
 /// One encoder output row (E floats), kept on the model's device.
@@ -112,6 +120,15 @@ class PolicyModel {
   /// Goal encodings of several goals against the same current observation: ViNT/NoMaD `current` = the newest frame
   /// only; GNM `current` = the whole stack (frames(), oldest first).
   std::vector<Encoding> encodeGoals(const std::vector<Image>& current, const std::vector<Image>& goals);
+  /// The observation encodings of `frames` (ViNT/NoMaD: one per frame; GNM: `frames` is one context stack -> one
+  /// encoding) and the goal encodings of `goals` against `current` (as encodeGoals), all shared out over the batch
+  /// workers in one go.
+  struct Encoded {
+    std::vector<Encoding> frames;
+    std::vector<Encoding> goals;
+  };
+  Encoded encodeObservationAndGoals(const std::vector<Image>& frames, const std::vector<Image>& current,
+                                    const std::vector<Image>& goals);
   /// GNM / ViNT: one prediction per goal. `context` = frames() per-frame tokens (ViNT) or one encodeContext (GNM).
   std::vector<RawPrediction> decode(const std::vector<Encoding>& context, const std::vector<Encoding>& goals);
   /// NoMaD: the conditioning vector per goal; goals may be invalid Encodings when goal_mask (exploration).

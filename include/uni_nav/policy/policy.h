@@ -60,7 +60,10 @@ struct MetricWaypoint {
 };
 
 struct StepTiming {
-  double preprocess_ms = 0.0, encode_ms = 0.0, goal_ms = 0.0, decode_ms = 0.0, total_ms = 0.0;
+  double preprocess_ms = 0.0;
+  double encode_ms = 0.0;  ///< observation and goal encoders (run together)
+  double decode_ms = 0.0;  ///< decoder / NoMaD conditioning, distance and sampling
+  double total_ms = 0.0;
   int frames_encoded = 0;  ///< observation encoder passes this step (the cache's work)
   int goals_encoded = 0;
 };
