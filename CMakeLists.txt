@@ -184,7 +184,7 @@ add_executable(uni_mcap_bench src/tools/uni_mcap_bench.cpp)
 target_link_libraries(uni_mcap_bench uni_nav_mcap PkgConfig::ZSTD)
 
 # --- Thin ROS adapters. ----------------------------------------------------------------------------------------------
-add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp src/ros/mcap_conversion.cpp
+add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp src/ros/mcap_conversion.cpp src/ros/image_conversion.cpp
             src/ros/recording_conversion.cpp)
 target_include_directories(uni_nav_ros PUBLIC include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(uni_nav_ros uni_nav_core uni_nav_mcap uni_nav_recording ${catkin_LIBRARIES} ${OpenCV_LIBS})
@@ -209,7 +209,7 @@ target_link_libraries(policy_node uni_nav_policy ${OpenCV_LIBS})
 
 add_executable(uni_predict src/tools/uni_predict.cpp)
 target_include_directories(uni_predict PRIVATE include ${catkin_INCLUDE_DIRS})
-target_link_libraries(uni_predict uni_nav_policy uni_nav_recording ${catkin_LIBRARIES})
+target_link_libraries(uni_predict uni_nav_policy uni_nav_recording uni_nav_ros ${catkin_LIBRARIES})
 add_dependencies(uni_predict ${PROJECT_NAME}_generate_messages_cpp)
 install(TARGETS uni_predict uni_policy_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 

@@ -38,6 +38,7 @@
 #include "uni_nav/Waypoints.h"
 #include "uni_nav/policy/policy.h"
 #include "uni_nav/policy/topomap_io.h"
+#include "uni_nav/ros/image_conversion.h"
 #include "uni_nav/ros/params.h"
 
 namespace uni_nav {
@@ -50,44 +51,10 @@ double percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
 }
 
-/// Decodes a camera message to RGB8; empty on failure (reason in *why).
 cv::Mat toRgb(const sensor_msgs::CompressedImage& msg, std::string* why) {
-  cv::Mat bgr = cv::imdecode(msg.data, cv::IMREAD_COLOR);
-  if (bgr.empty()) {
-    *why = "undecodable compressed image (format '" + msg.format + "', " + std::to_string(msg.data.size()) + " bytes)";
-    return {};
-  }
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  return rgb;
+  return compressedToRgb(msg.data.data(), msg.data.size(), msg.format, why);
 }
-
-/// rgb8, bgr8, rgba8, bgra8 and mono8 images (any row step) to RGB8; empty on anything else.
-cv::Mat toRgb(const sensor_msgs::Image& msg, std::string* why) {
-  static const std::vector<std::pair<std::string, int>> kChannels = {
-      {"rgb8", 3}, {"bgr8", 3}, {"rgba8", 4}, {"bgra8", 4}, {"mono8", 1}};
-  int channels = 0;
-  for (const auto& [name, n] : kChannels)
-    if (msg.encoding == name) channels = n;
-  if (channels == 0) {
-    *why = "unsupported image encoding '" + msg.encoding + "' (rgb8, bgr8, rgba8, bgra8, mono8)";
-    return {};
-  }
-  if (msg.width == 0 || msg.height == 0 || msg.step < msg.width * channels ||
-      msg.data.size() < static_cast<size_t>(msg.step) * msg.height) {
-    *why = "inconsistent image: " + std::to_string(msg.width) + "x" + std::to_string(msg.height) + " step " +
-           std::to_string(msg.step) + " with " + std::to_string(msg.data.size()) + " bytes";
-    return {};
-  }
-  const cv::Mat view(msg.height, msg.width, CV_8UC(channels), const_cast<uint8_t*>(msg.data.data()), msg.step);
-  cv::Mat rgb;
-  if (msg.encoding == "rgb8") rgb = view.clone();
-  else if (msg.encoding == "bgr8") cv::cvtColor(view, rgb, cv::COLOR_BGR2RGB);
-  else if (msg.encoding == "rgba8") cv::cvtColor(view, rgb, cv::COLOR_RGBA2RGB);
-  else if (msg.encoding == "bgra8") cv::cvtColor(view, rgb, cv::COLOR_BGRA2RGB);
-  else cv::cvtColor(view, rgb, cv::COLOR_GRAY2RGB);
-  return rgb;
-}
+cv::Mat toRgb(const sensor_msgs::Image& msg, std::string* why) { return rosImageToRgb(msg, why); }
 
 }  // namespace
 

@@ -1,6 +1,6 @@
 #include "uni_nav/policy/context_buffer.h"
 
-#include "format.h"
+#include "../core/format.h"
 
 #include <algorithm>
 #include <cmath>
@@ -16,7 +16,7 @@ namespace {
 constexpr int kMaxContextSize = 64;
 constexpr double kStampEpsilon = 1e-9;  // s: rounding slack for the pruning horizon
 
-using detail::format;
+using uni_nav::detail::format;
 
 }  // namespace
 

@@ -1,6 +1,6 @@
 #include "uni_nav/policy/topomap_navigator.h"
 
-#include "format.h"
+#include "../core/format.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +12,7 @@ namespace policy {
 
 namespace {
 
-using detail::format;
+using uni_nav::detail::format;
 
 }  // namespace
 

@@ -26,6 +26,7 @@
 #include "uni_nav/policy/policy.h"
 #include "uni_nav/policy/topomap_io.h"
 #include "uni_nav/recording/reader.h"
+#include "uni_nav/ros/image_conversion.h"
 
 namespace {
 
@@ -125,28 +126,7 @@ struct Frame {
 };
 
 cv::Mat decodeJpeg(const std::vector<uint8_t>& bytes, std::string* why) {
-  cv::Mat bgr = cv::imdecode(bytes, cv::IMREAD_COLOR);
-  if (bgr.empty()) {
-    *why = "undecodable compressed image (" + std::to_string(bytes.size()) + " bytes)";
-    return {};
-  }
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  return rgb;
-}
-
-cv::Mat rawToRgb(const sensor_msgs::Image& m, std::string* why) {
-  int ch = m.encoding == "mono8" ? 1 : (m.encoding == "rgb8" || m.encoding == "bgr8") ? 3 : 0;
-  if (ch == 0 || m.step < m.width * ch || m.data.size() < static_cast<size_t>(m.step) * m.height) {
-    *why = "unsupported or inconsistent image (encoding '" + m.encoding + "')";
-    return {};
-  }
-  const cv::Mat view(m.height, m.width, CV_8UC(ch), const_cast<uint8_t*>(m.data.data()), m.step);
-  cv::Mat rgb;
-  if (m.encoding == "rgb8") rgb = view.clone();
-  else if (m.encoding == "bgr8") cv::cvtColor(view, rgb, cv::COLOR_BGR2RGB);
-  else cv::cvtColor(view, rgb, cv::COLOR_GRAY2RGB);
-  return rgb;
+  return uni_nav::compressedToRgb(bytes.data(), bytes.size(), "jpeg", why);
 }
 
 /// Streams the frames of a bag in bag order to `on_frame`; returns false (with the reason) on input errors.
@@ -190,7 +170,7 @@ bool readBag(const Args& a, const std::function<void(Frame&&)>& on_frame, std::s
       f.decode = [c](std::string* w) { return decodeJpeg(c->data, w); };
     } else if (auto r = m.instantiate<sensor_msgs::Image>()) {
       f.stamp = (r->header.stamp.isZero() ? m.getTime() : r->header.stamp).toSec();
-      f.decode = [r](std::string* w) { return rawToRgb(*r, w); };
+      f.decode = [r](std::string* w) { return uni_nav::rosImageToRgb(*r, w); };
     } else {
       continue;
     }

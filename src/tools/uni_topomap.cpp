@@ -33,6 +33,7 @@
 #include <string>
 #include <vector>
 
+#include "uni_nav/ros/image_conversion.h"
 #include "uni_nav/policy/topomap_builder.h"
 #include "uni_nav/recording/profile.h"
 #include "uni_nav/recording/reader.h"
@@ -198,48 +199,23 @@ Args parseArgs(int argc, char** argv) {
 /// A frame's image, decoded only when the frame becomes a node.
 using Decoder = std::function<cv::Mat(std::string* error)>;  ///< BGR 8-bit, empty + error when it fails
 
-cv::Mat decodeCompressed(const uint8_t* data, size_t size, const std::string& format, std::string* error) {
+cv::Mat toBgr(const cv::Mat& rgb) {
   cv::Mat bgr;
-  try {
-    if (size > 0 && size < static_cast<size_t>(INT32_MAX))
-      bgr = cv::imdecode(cv::Mat(1, static_cast<int>(size), CV_8U, const_cast<uint8_t*>(data)), cv::IMREAD_COLOR);
-  } catch (const cv::Exception&) {
-    bgr.release();
-  }
-  if (bgr.empty()) *error = "not a decodable image (format '" + format + "', " + std::to_string(size) + " bytes)";
+  if (!rgb.empty()) cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
   return bgr;
 }
 
+cv::Mat decodeCompressed(const uint8_t* data, size_t size, const std::string& format, std::string* error) {
+  return toBgr(uni_nav::compressedToRgb(data, size, format, error));
+}
+
 cv::Mat decodeRaw(const sensor_msgs::Image& m, std::string* error) {
-  int type = -1, code = -1;  // code: the conversion to BGR (-1: none)
-  if (m.encoding == "rgb8") {
-    type = CV_8UC3;
-    code = cv::COLOR_RGB2BGR;
-  } else if (m.encoding == "bgr8") {
-    type = CV_8UC3;
-  } else if (m.encoding == "mono8") {
-    type = CV_8UC1;
-    code = cv::COLOR_GRAY2BGR;
-  }
-  if (type < 0) {
+  // The map's nodes: 8-bit colour or grey only (a depth or float image is an input error, not a node).
+  if (m.encoding != "rgb8" && m.encoding != "bgr8" && m.encoding != "mono8") {
     *error = "unsupported encoding '" + m.encoding + "' (rgb8, bgr8, mono8)";
     return {};
   }
-  const size_t channels = type == CV_8UC3 ? 3 : 1;
-  if (m.width == 0 || m.height == 0 || m.step < m.width * channels ||
-      m.data.size() < static_cast<size_t>(m.step) * m.height) {
-    *error = "inconsistent image " + std::to_string(m.width) + "x" + std::to_string(m.height) + " step " +
-             std::to_string(m.step) + " with " + std::to_string(m.data.size()) + " bytes";
-    return {};
-  }
-  const cv::Mat view(static_cast<int>(m.height), static_cast<int>(m.width), type, const_cast<uint8_t*>(m.data.data()),
-                     m.step);
-  cv::Mat bgr;
-  if (code < 0)
-    bgr = view.clone();
-  else
-    cv::cvtColor(view, bgr, code);
-  return bgr;
+  return toBgr(uni_nav::rosImageToRgb(m, error));
 }
 
 // --- Frames from the inputs -----------------------------------------------------------------------------------------
