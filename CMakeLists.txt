@@ -92,7 +92,8 @@ add_library(uni_nav_core
   src/core/deadman_mux.cpp
   src/core/waypoint_controller.cpp
   src/core/joystick.cpp
-  src/core/command_summary.cpp)
+  src/core/command_summary.cpp
+  src/core/chair_simulator.cpp)
 target_include_directories(uni_nav_core PUBLIC include ${EIGEN3_INCLUDE_DIRS})
 
 # --- MCAP library (ROS-free): reader, writer, recovery, message decoding. -----------------------------------------
@@ -156,7 +157,7 @@ set_target_properties(uni_nav_policy PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(uni_policy_bench src/tools/uni_policy_bench.cpp)
 target_link_libraries(uni_policy_bench uni_nav_policy)
 catkin_install_python(PROGRAMS scripts/export_policy.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(FILES scripts/policy_models.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES scripts/policy_models.py scripts/uni_nav_params.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Random-initialised models of the three real architectures (export_policy.py --random-init), made at build time for
 # the demo and the tests: devel/share/uni_nav/models/{gnm,vint,nomad}_random.pt. Never committed.
 option(UNI_NAV_RANDOM_MODELS "export random-initialised GNM/ViNT/NoMaD models at build time (about a minute)" ON)
@@ -201,6 +202,7 @@ uni_nav_node(joystick_node)
 uni_nav_node(deadman_mux_node)
 uni_nav_node(waypoint_controller_node)
 uni_nav_node(chair_monitor_node)
+uni_nav_node(sim_chair_node)
 uni_nav_node(mcap_replay_node)
 uni_nav_node(phone_receiver_node)
 target_link_libraries(phone_receiver_node uni_nav_phone ${OpenCV_LIBS})
@@ -225,12 +227,13 @@ install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_na
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/uni_nav/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config urdf rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-catkin_install_python(PROGRAMS scripts/make_scenario_bags.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS scripts/make_scenario_bags.py scripts/camera_mount.py scripts/scripted_joystick.py
+                      DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # --- Tests. ----------------------------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary)
+  foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary chair_simulator)
     catkin_add_gtest(${t}_test test/unit/${t}_test.cpp)
     target_link_libraries(${t}_test uni_nav_core gtest_main)
   endforeach()
@@ -319,6 +322,10 @@ if(CATKIN_ENABLE_TESTING)
            ${PROJECT_SOURCE_DIR}/test/check_recording_to_bag.py $<TARGET_FILE:uni_synth> $<TARGET_FILE:mcap_to_bag>
            $<TARGET_FILE:uni_mcap> ${UNI_NAV_MCAP_JS} ${PROJECT_SOURCE_DIR})
 
+  # The robot models (urdf/): structure, dimensions, and check_urdf where installed (liburdfdom-tools).
+  add_test(NAME urdf_models COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_urdf_models.py
+           ${PROJECT_SOURCE_DIR}/urdf)
+
   # rostests that read the MCAP fixtures.
   foreach(t replay_fixture)
     add_rostest(test/rostest/${t}.test DEPENDENCIES mcap_replay_node)
@@ -370,6 +377,7 @@ if(CATKIN_ENABLE_TESTING)
   list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test
        test/rostest/phone_stream.test test/rostest/phone_opencv.test test/rostest/policy_node.test)
   foreach(t ${UNI_NAV_ROSTESTS})
-    add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node)
+    add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node
+                sim_chair_node)
   endforeach()
 endif()

@@ -39,6 +39,7 @@ if [ "$build_tests" = 1 ]; then
   command -v node >/dev/null 2>&1 || PACKAGES+=(nodejs)
   command -v npm >/dev/null 2>&1 || PACKAGES+=(npm)
   PACKAGES+=(zstd)  # the recording round-trip test decompresses chunks itself
+  PACKAGES+=(liburdfdom-tools)  # check_urdf, for the robot model test
 fi
 
 missing=()

@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """rostest: every node that can move the chair refuses to start on an invalid, mistyped or unknown parameter, with
 exit status 1 and a message naming the parameter."""
+import os
 import subprocess
 import sys
 import unittest
 
+import rospkg
 import rospy
 import rostest
 
@@ -22,6 +24,13 @@ CASES = [
     ("waypoint_controller_node", ["_max_linear_speed:=-0.3"], "~max_linear_speed"),
     ("waypoint_controller_node", ["_actuation_threshold:=0.5"], "~actuation_threshold"),
     ("joystick_node", ["_autorepeat_rate:=0"], "~autorepeat_rate"),
+    ("sim_chair_node", ["_cmd_timeout:=0"], "~cmd_timeout"),
+    ("sim_chair_node", ["_max_linear_accel:=-1.0"], "~max_linear_accel"),
+    ("sim_chair_node", ["_cmd_timout:=0.5"], "unknown parameter ~cmd_timout"),
+    ("camera_mount.py", ["_pich:=0.1"], "unknown parameter ~pich"),
+    ("camera_mount.py", ["_z:=high"], "~z must be a finite number"),
+    ("scripted_joystick.py", ["_enable_button:=11"], "~enable_button"),
+    ("scripted_joystick.py", ["_hold_for:=1.0"], "unknown parameter ~hold_for"),
 ]
 
 
@@ -30,7 +39,10 @@ class BadParamsTest(unittest.TestCase):
         for i, (node, args, text) in enumerate(CASES):
             name = "bad_params_case_%d" % i
             try:
-                p = subprocess.run(["rosrun", "uni_nav", node, "__name:=" + name] + args, capture_output=True,
+                # The Python nodes directly: rosrun finds several copies of them (source, devel, build tree).
+                cmd = ["/usr/bin/python3", os.path.join(rospkg.RosPack().get_path("uni_nav"), "scripts", node)] \
+                    if node.endswith(".py") else ["rosrun", "uni_nav", node]
+                p = subprocess.run(cmd + ["__name:=" + name] + args, capture_output=True,
                                    text=True, timeout=20)
             except subprocess.TimeoutExpired:
                 self.fail("%s %s did not exit: it started despite the invalid parameter" % (node, args))

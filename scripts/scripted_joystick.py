@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""scripted_joystick.py: a joystick whose enable (deadman) button is pressed by a script, for the demo and the tests.
+
+Publishes sensor_msgs/Joy on `joy` at ~rate (20 Hz): all axes neutral (0.0), all buttons released except
+~enable_button, which is held from ~press_at s after start for ~hold s (0 = for ever), then released. The button is
+seen released before the press (~press_at > 0), as deadman_mux_node requires to arm. Defaults match
+config/deadman_mux.yaml (enable_button 5 = RB) and an Xbox-layout pad (8 axes, 11 buttons).
+Unknown private parameters make it refuse to start (exit 1). See README.md, "ROS API".
+"""
+import os
+import sys
+
+import rospy
+from sensor_msgs.msg import Joy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from uni_nav_params import read_params as read_shared  # noqa: E402  (the scripts folder)
+
+DEFAULTS = {"rate": 20.0, "enable_button": 5, "press_at": 1.0, "hold": 0.0, "num_axes": 8, "num_buttons": 11,
+            "frame_id": "joy"}
+
+
+def read_params():
+    values, problems = read_shared(DEFAULTS)
+    if not problems:
+        if not values["rate"] > 0:
+            problems.append("~rate must be > 0 (got %g)" % values["rate"])
+        if values["press_at"] < 0:
+            problems.append("~press_at must be >= 0 (got %g)" % values["press_at"])
+        if values["hold"] < 0:
+            problems.append("~hold must be >= 0 (0 = for ever) (got %g)" % values["hold"])
+        if values["num_axes"] < 0:
+            problems.append("~num_axes must be >= 0 (got %d)" % values["num_axes"])
+        if not 0 <= values["enable_button"] < values["num_buttons"]:
+            problems.append("~enable_button must be in [0, ~num_buttons=%d) (got %d)" % (values["num_buttons"],
+                                                                                        values["enable_button"]))
+    return values, problems
+
+
+def main():
+    rospy.init_node("scripted_joystick")
+    p, problems = read_params()
+    if problems:
+        for m in problems:
+            rospy.logfatal("%s: %s", rospy.get_name(), m)
+        rospy.logfatal("%s: refusing to start (%d parameter problem(s))", rospy.get_name(), len(problems))
+        sys.exit(1)
+    pub = rospy.Publisher("joy", Joy, queue_size=1)
+    rate = rospy.Rate(p["rate"])
+    while not rospy.is_shutdown() and rospy.Time.now().is_zero():  # sim time: wait for the first clock
+        rospy.sleep(0.01)
+    start = rospy.Time.now()
+    rospy.loginfo("scripted_joystick: button %d pressed at +%.2f s, %s", p["enable_button"], p["press_at"],
+                  "held for ever" if p["hold"] == 0 else "held %.2f s" % p["hold"])
+    was_pressed = False
+    while not rospy.is_shutdown():
+        now = rospy.Time.now()
+        t = (now - start).to_sec()
+        pressed = t >= p["press_at"] and (p["hold"] == 0 or t < p["press_at"] + p["hold"])
+        if pressed != was_pressed:
+            was_pressed = pressed
+            rospy.loginfo("scripted_joystick: button %d %s", p["enable_button"], "pressed" if pressed else "released")
+        msg = Joy()
+        msg.header.stamp = now
+        msg.header.frame_id = p["frame_id"]
+        msg.axes = [0.0] * p["num_axes"]
+        msg.buttons = [0] * p["num_buttons"]
+        msg.buttons[p["enable_button"]] = 1 if pressed else 0
+        pub.publish(msg)
+        try:
+            rate.sleep()
+        except rospy.ROSInterruptException:
+            break
+
+
+if __name__ == "__main__":
+    main()
