@@ -356,13 +356,18 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME policy_vectors_generate COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/policy/make_reference_vectors.py
            ${UNI_NAV_POLICY_VECTORS})
   set_tests_properties(policy_vectors_generate PROPERTIES FIXTURES_SETUP policy_vectors)
+  # The CPU-heavy policy tests take both cores (ctest -j2 runs nothing beside them), so that the timing-sensitive
+  # rostests never share the machine with a torch export.
   catkin_add_gtest(policy_model_test test/unit/policy_model_test.cpp)
   target_link_libraries(policy_model_test uni_nav_policy ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json gtest_main)
   set_tests_properties(_ctest_uni_nav_gtest_policy_model_test PROPERTIES FIXTURES_REQUIRED policy_vectors
                        ENVIRONMENT "UNI_NAV_POLICY_VECTORS=${UNI_NAV_POLICY_VECTORS}")
+  set_tests_properties(policy_export policy_vectors_generate _ctest_uni_nav_gtest_policy_model_test PROPERTIES
+                       PROCESSORS 2)
   add_test(NAME uni_predict COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
            ${PROJECT_SOURCE_DIR}/test/check_uni_predict.py $<TARGET_FILE:uni_predict> ${UNI_NAV_MODELS_DIR}
            ${UNI_NAV_SAMPLE} ${CMAKE_BINARY_DIR}/uni_predict_test)
+  set_tests_properties(uni_predict PROPERTIES PROCESSORS 2)
   if(UNI_NAV_SAMPLE_RECORDING AND UNI_NAV_RANDOM_MODELS)
     set(UNI_NAV_POLICY_BAG ${CMAKE_BINARY_DIR}/policy_test/recorded.bag)
     add_test(NAME policy_bag_generate COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3

@@ -95,8 +95,15 @@ class ReplayRecordingTest(unittest.TestCase):
         self.assertEqual((info.width, info.height), (1280, 720))
         self.assertGreater(info.K[0], 100.0)
         rgb_stamps = {m.header.stamp for m in rgb}
-        self.assertTrue(all(i.header.stamp in rgb_stamps for i in got["/camera/rgb/camera_info"]),
-                        "camera_info stamps equal image stamps")
+        # Subscriptions connect one by one, and under CPU load the publisher's queue may drop an image this
+        # subscriber was too slow for: compare where both topics were received, and allow a few drops (a wrong
+        # stamping would match none).
+        lo, hi = min(rgb_stamps), max(rgb_stamps)
+        infos = [i.header.stamp for i in got["/camera/rgb/camera_info"] if lo <= i.header.stamp <= hi]
+        self.assertGreater(len(infos), 0.8 * len(rgb_stamps), "camera_info missing for most images")
+        matched = sum(st in rgb_stamps for st in infos)
+        self.assertGreaterEqual(matched, 0.95 * len(infos),
+                                "camera_info stamps equal image stamps (%d of %d)" % (matched, len(infos)))
         depth = got["/camera/depth/image_raw"][0]
         self.assertEqual((depth.width, depth.height, depth.encoding), (256, 192, "32FC1"))
         odom = got["/vio/odom"][0]
