@@ -161,7 +161,6 @@ class PolicyNode {
     latest_compressed_ = msg;
     latest_raw_.reset();
     ++frames_received_;
-    last_arrival_ = ros::Time::now();
     if (camera_rate_) pending_.push_back(msg);
   }
   void onRaw(const sensor_msgs::Image::ConstPtr& msg) {
@@ -169,7 +168,6 @@ class PolicyNode {
     latest_raw_ = msg;
     latest_compressed_.reset();
     ++frames_received_;
-    last_arrival_ = ros::Time::now();
     if (camera_rate_) pending_raw_.push_back(msg);
   }
   void onInfo(const sensor_msgs::CameraInfo::ConstPtr& msg) {
@@ -532,7 +530,6 @@ class PolicyNode {
   std::vector<sensor_msgs::CompressedImage::ConstPtr> pending_;
   std::vector<sensor_msgs::Image::ConstPtr> pending_raw_;
   sensor_msgs::CameraInfo::ConstPtr camera_info_;
-  ros::Time last_arrival_;
   uint64_t frames_received_ = 0;
 
   std::mutex policy_mutex_;  ///< guards the policy (step thread vs services)

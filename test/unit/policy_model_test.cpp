@@ -224,8 +224,9 @@ TEST(PolicyModel, MetadataParsing) {
 
 cv::Mat randomImage(std::mt19937& rng, int w = 160, int h = 120) {
   cv::Mat m(h, w, CV_8UC3);
-  cv::randu(m, cv::Scalar::all(0), cv::Scalar::all(255));
-  (void)rng;
+  std::uniform_int_distribution<int> d(0, 255);
+  for (auto it = m.begin<cv::Vec3b>(); it != m.end<cv::Vec3b>(); ++it)
+    for (int c = 0; c < 3; ++c) (*it)[c] = static_cast<uint8_t>(d(rng));
   return m;
 }
 
@@ -238,7 +239,6 @@ TEST(Policy, EncodesEachFrameOnceAndMatchesDirectDecode) {
   o.waypoint_spacing = 0.3;
   Policy policy(loadModel(j), o);
   std::mt19937 rng(3);
-  cv::theRNG().state = 7;
   const cv::Mat goal = randomImage(rng);
   policy.setGoal(goal);
   std::vector<std::pair<double, cv::Mat>> stepped;  // the frames that were newest at a step
@@ -329,7 +329,6 @@ TEST(Policy, TopomapWindowAndNomadSamples) {
       Policy policy(loadModel(j), o);
       policy.setMode(PolicyMode::kExplore);
       std::mt19937 rng(5);
-      cv::theRNG().state = 11;
       std::vector<PolicyStep> out;
       double t = 0;
       for (int i = 0; i < 6; ++i) {
