@@ -19,6 +19,7 @@ from chain_recorder import CYCLE, ChainRecorder, record_measurement  # noqa: E40
 
 MAX_LINEAR, MAX_ANGULAR, THRESHOLD = 0.30, 0.6, 0.05
 JOY_TIMEOUT, POLICY_TIMEOUT, WAYPOINT_TIMEOUT = 0.25, 0.5, 1.0
+CLOCK_TICK = 0.005  # rosbag play --hz=200
 SLACK = 0.1  # s of scheduling slack on a loaded 2-core CI machine (timers ride on /clock from rosbag play)
 # A zero from upstream of the mux (the controller stopping on stale waypoints) is decelerated by the mux at
 # ~max_linear_decel (1.0 m/s^2): from 0.30 m/s that is at most 0.30 s. Disarms (release, timeouts) are immediate.
@@ -62,8 +63,11 @@ class ScenarioTest(unittest.TestCase):
 
     def test_zero_before_first_press(self):
         presses, _ = self.rec.enable_transitions()
-        first = presses[0].rel if presses else self.duration
-        for s in self.rec.cmds(-1e9, first):
+        # The press time is the Joy's own stamp (bag time), not when this checker happened to receive it: the mux
+        # can get the press and command motion before the checker's copy of the Joy arrives. Receive times ride on
+        # this checker's /clock, which may lag the mux's by a tick (5 ms at --hz=200): allow two ticks.
+        first = presses[0].msg.header.stamp.to_sec() - self.rec.t0 if presses else self.duration
+        for s in self.rec.cmds(-1e9, first - 2 * CLOCK_TICK):
             self.assertTrue(self.rec.is_zero(s.msg), "moving before the first press at %.2f s" % s.rel)
 
     def test_scenario(self):
