@@ -93,7 +93,8 @@ add_library(uni_nav_core
   src/core/waypoint_controller.cpp
   src/core/joystick.cpp
   src/core/command_summary.cpp
-  src/core/chair_simulator.cpp)
+  src/core/chair_simulator.cpp
+  src/core/chain_latency.cpp)
 target_include_directories(uni_nav_core PUBLIC include ${EIGEN3_INCLUDE_DIRS})
 
 # --- MCAP library (ROS-free): reader, writer, recovery, message decoding. -----------------------------------------
@@ -220,6 +221,18 @@ target_link_libraries(mcap_to_bag uni_nav_ros uni_nav_mcap ${catkin_LIBRARIES})
 install(TARGETS mcap_to_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # uni_topomap: topological maps (numbered goal images + topomap.yaml) from a bag or a recording.
 include(cmake/topomap.cmake)
+# The demo's topological map: a node every 2 m of the sample recording (23 nodes, 320x180), made at build time.
+# UNI_NAV_SAMPLE_TOPOMAP (catkin env hook) names it.
+if(UNI_NAV_SAMPLE_RECORDING)
+  set(UNI_NAV_SAMPLE_TOPOMAP ${UNI_NAV_RECORDINGS_DIR}/sample_topomap)
+  add_custom_command(OUTPUT ${UNI_NAV_SAMPLE_TOPOMAP}/topomap.yaml
+    COMMAND $<TARGET_FILE:uni_topomap> ${UNI_NAV_SAMPLE} --spacing-m 2.0 --max-width 320 --out ${UNI_NAV_SAMPLE_TOPOMAP}
+            --force --quiet
+    DEPENDS uni_topomap ${UNI_NAV_SAMPLE}
+    COMMENT "uni_topomap: the demo's topological map ${UNI_NAV_SAMPLE_TOPOMAP}")
+  add_custom_target(sample_topomap ALL DEPENDS ${UNI_NAV_SAMPLE_TOPOMAP}/topomap.yaml)
+  install(DIRECTORY ${UNI_NAV_SAMPLE_TOPOMAP} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/recordings)
+endif()
 
 install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros uni_nav_policy_core
         uni_nav_policy
@@ -233,7 +246,7 @@ catkin_install_python(PROGRAMS scripts/make_scenario_bags.py scripts/camera_moun
 # --- Tests. ----------------------------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary chair_simulator)
+  foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary chair_simulator chain_latency)
     catkin_add_gtest(${t}_test test/unit/${t}_test.cpp)
     target_link_libraries(${t}_test uni_nav_core gtest_main)
   endforeach()

@@ -36,6 +36,8 @@
   <depend>libtorch-dev</depend>
   <exec_depend>python3-torch</exec_depend>
   <exec_depend>python3-pil</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>

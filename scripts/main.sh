@@ -1,19 +1,30 @@
 #!/usr/bin/env bash
-# The main job on the embedded default: replay the recorded demo scenario (test/data/demo.bag: Joy + policy
-# waypoints) through the real waypoint controller and deadman mux, and print what the chair would have received,
-# once per second, then a summary. Needs a build (scripts/setup.sh). Extra arguments go to roslaunch
-# (e.g. bag:=/path/to.bag rate:=2.0 controller_mode:=reference).
+# The main job on the embedded default: demo.launch headless for a fixed time -- the synthetic sample recording
+# streamed by uni_phone_sim -> phone_receiver_node -> policy_node (a random-initialised ViNT on the recording's
+# topological map) -> waypoint_controller_node -> deadman_mux_node (enable button held by a scripted joystick)
+# -> sim_chair_node -- printing what the chair receives once per second, then the summary: frames received,
+# policy steps and latency, commands forwarded and zeroed and why, camera-frame-to-cmd_vel latency by stage.
+# Needs a build (scripts/setup.sh). Usage: scripts/main.sh [SECONDS (default 30)] [roslaunch args of demo.launch]
 set -eo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-case "${1:-}" in -h|--help) sed -n '2,6p' "$0"; exit 0 ;; esac
+case "${1:-}" in -h|--help) sed -n '2,7p' "$0"; exit 0 ;; esac
+duration=30
+if [[ "${1:-}" =~ ^[0-9]+([.][0-9]+)?$ ]]; then duration="$1"; shift; fi
 # shellcheck source=scripts/env.sh
 source "$here/scripts/env.sh"
-[ -x "$UNI_NAV_BUILD/devel/lib/uni_nav/deadman_mux_node" ] || { echo "main.sh: not built; run scripts/setup.sh" >&2; exit 1; }
+for f in "$UNI_NAV_BUILD/devel/lib/uni_nav/policy_node" "$UNI_NAV_MODELS/vint_random.pt" \
+         "$UNI_NAV_SAMPLE_TOPOMAP/topomap.yaml"; do
+  [ -e "$f" ] || { echo "main.sh: $f missing: not built; run scripts/setup.sh" >&2; exit 1; }
+done
 port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+phone_port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 export ROS_MASTER_URI="http://localhost:$port"
-echo "[main] replaying the recorded scenario through waypoint_controller_node and deadman_mux_node (master :$port)"
-echo "[main] node logs: $ROS_HOME/log/latest/"
-# Show the monitor's table and summary (and any error), not roslaunch's own start-up chatter.
-roslaunch -p "$port" uni_nav replay_scenario.launch "$@" 2>&1 |
-  awk '/t \[s\]/ { on = 1 } /ERROR|FATAL|died/ && !/REQUIRED process \[player/ { print; next }
-       on && !/^\s*$|^\.\.\. |process has finished cleanly|log file:|killing on exit|shutting down processing|Initiating shutdown|^=+|\[player-[0-9]+\]|^done$|\x1b\[1mdone/ { print }'
+echo "[main] demo.launch for ${duration} s of cmd_vel: uni_phone_sim -> phone_receiver -> policy (random-initialised" \
+     "ViNT) -> waypoint_controller -> deadman_mux (scripted enable button, pressed at 3 s) -> sim_chair"
+echo "[main] master :$port, phone port :$phone_port; node logs: $ROS_HOME/log/latest/"
+# Show the monitor's table and summary (and any error), not roslaunch's start-up chatter or the nodes' WARN lines
+# (each zero's reason is in the table; the full logs are in the folder above).
+roslaunch -p "$port" uni_nav demo.launch duration:="$duration" port:="$phone_port" "$@" 2>&1 |
+  awk '/REQUIRED process \[chair_monitor/ { next }  # the monitor ends the demo after its summary: not an error
+       /t \[s\]/ { on = 1 } /ERROR|FATAL|died/ { print; next }
+       on && !/^\s*$|\[ WARN\]|^\.\.\. |process has finished cleanly|log file:|killing on exit|shutting down processing|Initiating shutdown|^=+|^done$|\x1b\[1mdone|uni_phone_sim: done/ { print }'

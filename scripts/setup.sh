@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # uni_nav setup: installs every Debian 12 package the project needs (idempotent) and builds the package.
-# Usage: scripts/setup.sh [--no-build] [--tests]   (run as root on Debian 12; see README.md)
+# Usage: scripts/setup.sh [--no-build] [--tests] [--rviz]   (run as root on Debian 12; see README.md)
+#   --tests: also what the test suite needs (Node.js + @mcap/core, zstd, check_urdf); --rviz: also rviz
 set -eo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build_tests=0; do_build=1
+build_tests=0; do_build=1; with_rviz=0
 for a in "$@"; do
   case "$a" in
     --tests) build_tests=1 ;;
     --no-build) do_build=0 ;;
-    -h|--help) sed -n '2,3p' "$0"; exit 0 ;;
+    --rviz) with_rviz=1 ;;
+    -h|--help) sed -n '2,4p' "$0"; exit 0 ;;
     *) echo "setup.sh: unknown option '$a'" >&2; exit 2 ;;
   esac
 done
@@ -32,7 +34,11 @@ PACKAGES=(
   libvisualization-msgs-dev ros-visualization-msgs python3-visualization-msgs
   libtorch-dev python3-torch python3-numpy python3-pil libopenblas0-pthread
   procps
+  ros-robot-state-publisher  # the robot model's tf (wheelchair.launch, demo.launch)
+  python3-matplotlib         # uni_trial_report's PNG plots
 )
+# rviz (wheelchair.launch / demo.launch / inspect_recording.launch rviz:=true) pulls in Qt and OGRE: on request only.
+if [ "$with_rviz" = 1 ]; then PACKAGES+=(rviz); fi
 
 # The MCAP tests compare against an independent implementation (npm @mcap/core): Node.js and npm for the tests.
 if [ "$build_tests" = 1 ]; then

@@ -1,13 +1,20 @@
 // chair_monitor_node: prints what the chair receives on cmd_vel, once per interval, and a summary at the end.
 // Source and reason come from the deadman mux's state topic; while the mux forwards a zero policy command, the
 // reason is the waypoint controller's (stand-still prediction, stale waypoints...). See README.md, "ROS API".
+// When the chain runs from a camera (demo.launch, wheelchair.launch) it also counts frames and policy steps and
+// measures the camera-frame-to-cmd_vel latency by stage (uni_nav/chain_latency.h) from the messages' receipt times.
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/Twist.h>
 #include <ros/ros.h>
+#include <sensor_msgs/CompressedImage.h>
 
 #include <cstdio>
+#include <map>
 
 #include "uni_nav/ControllerState.h"
 #include "uni_nav/MuxState.h"
+#include "uni_nav/Waypoints.h"
+#include "uni_nav/chain_latency.h"
 #include "uni_nav/command_summary.h"
 #include "uni_nav/ros/params.h"
 
@@ -20,6 +27,14 @@ class ChairMonitorNode {
     cmd_sub_ = nh.subscribe("cmd_vel", 100, &ChairMonitorNode::onCmd, this);
     state_sub_ = nh.subscribe("mux_state", 100, &ChairMonitorNode::onState, this);
     controller_sub_ = nh.subscribe("controller_state", 100, &ChairMonitorNode::onControllerState, this);
+    // Receipt times (ros::MessageEvent), not callback times: the latency split must not include this node's spinning.
+    frame_sub_ = nh.subscribe("camera/image_raw/compressed", 100, &ChairMonitorNode::onFrame, this,
+                              ros::TransportHints().tcpNoDelay());
+    waypoints_sub_ =
+        nh.subscribe("waypoints", 100, &ChairMonitorNode::onWaypoints, this, ros::TransportHints().tcpNoDelay());
+    diagnostics_sub_ = nh.subscribe("/diagnostics", 20, &ChairMonitorNode::onDiagnostics, this);
+    policy_cmd_sub_ = nh.subscribe("cmd_vel_policy", 100, &ChairMonitorNode::onPolicyCmd, this,
+                                   ros::TransportHints().tcpNoDelay());
     std::printf("%8s  %-7s %7s %7s %7s %6s  %s\n", "t [s]", "source", "v mean", "v max", "|w|max", "zeros",
                 "reason (end of interval)");
     std::fflush(stdout);
@@ -33,6 +48,34 @@ class ChairMonitorNode {
                 t.cycles, t.policy_cycles, t.teleop_cycles, t.zero_cycles, t.max_linear, t.max_abs_angular,
                 t.max_gap);
     for (const auto& kv : t.zero_reasons) std::printf("  zero cycles %6d  %s\n", kv.second, kv.first.c_str());
+    if (frames_ > 0 || policy_steps_ > 0) {
+      const double span = last_frame_ - first_frame_;
+      std::printf("camera: %d frames received (%.1f Hz)\n", frames_, span > 0 ? (frames_ - 1) / span : 0.0);
+      std::printf("policy: %d steps (%s), %d with the goal reached\n", policy_steps_, model_.c_str(),
+                  reached_steps_);
+      if (!policy_diag_.empty()) {
+        std::printf("  model file %s%s\n", policy_diag_["model file"].c_str(),
+                    policy_diag_["random init"] == "True" ? " -- RANDOM-INITIALISED: the predictions are meaningless"
+                                                          : "");
+        std::printf("  step time p50 %s ms (inference), capture -> waypoints p50 %s ms, p99 %s ms "
+                    "(policy_node's diagnostics)\n",
+                    policy_diag_["step time p50 (ms)"].c_str(), policy_diag_["capture -> waypoints p50 (ms)"].c_str(),
+                    policy_diag_["capture -> waypoints p99 (ms)"].c_str());
+      }
+      const ChainLatencyStats st = latency_.stats();
+      std::printf("latency camera frame -> cmd_vel, %zu frames (ms; receipt times at this node):\n", st.total.n);
+      auto row = [](const char* name, const Percentiles& p) {
+        std::printf("  %-42s p50 %7.1f  p99 %7.1f  max %7.1f\n", name, p.p50 * 1e3, p.p99 * 1e3, p.max * 1e3);
+      };
+      row("receiver (capture -> image)", st.receiver);
+      row("policy (image -> waypoints)", st.policy);
+      row("controller (waypoints -> cmd_vel_policy)", st.controller);
+      row("mux (cmd_vel_policy -> cmd_vel)", st.mux);
+      row("total (capture -> cmd_vel)", st.total);
+      if (latency_.unmatchedWaypoints() || latency_.supersededWaypoints())
+        std::printf("  (%d waypoints without a received frame, %d superseded before a controller cycle)\n",
+                    latency_.unmatchedWaypoints(), latency_.supersededWaypoints());
+    }
     std::fflush(stdout);
   }
 
@@ -46,7 +89,36 @@ class ChairMonitorNode {
 
   void onControllerState(const ControllerState::ConstPtr& msg) { controller_reason_ = msg->reason; }
 
-  void onCmd(const geometry_msgs::Twist::ConstPtr& msg) {
+  void onFrame(const ros::MessageEvent<sensor_msgs::CompressedImage const>& ev) {
+    const double t = ev.getReceiptTime().toSec();
+    if (frames_++ == 0) first_frame_ = t;
+    last_frame_ = t;
+    latency_.frame(ev.getMessage()->header.stamp.toSec(), t);
+  }
+
+  void onWaypoints(const ros::MessageEvent<Waypoints const>& ev) {
+    ++policy_steps_;
+    if (ev.getMessage()->reached_goal) ++reached_steps_;
+    model_ = ev.getMessage()->model;
+    latency_.waypoints(ev.getMessage()->header.stamp.toSec(), ev.getReceiptTime().toSec());
+  }
+
+  // The policy's status (the one with a "random init" key): which model, and its own step timing.
+  void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
+    for (const auto& st : msg->status) {
+      std::map<std::string, std::string> kv;
+      for (const auto& v : st.values) kv[v.key] = v.value;
+      if (kv.count("random init")) policy_diag_ = kv;
+    }
+  }
+
+  void onPolicyCmd(const ros::MessageEvent<geometry_msgs::Twist const>& ev) {
+    latency_.controllerCommand(ev.getReceiptTime().toSec());
+  }
+
+  void onCmd(const ros::MessageEvent<geometry_msgs::Twist const>& ev) {
+    const geometry_msgs::Twist::ConstPtr msg = ev.getMessage();
+    latency_.muxCommand(ev.getReceiptTime().toSec());
     const ros::Time now = ros::Time::now();
     if (!have_start_) {
       start_ = now;
@@ -69,7 +141,13 @@ class ChairMonitorNode {
 
   CommandSummary summary_;
   double duration_;
-  ros::Subscriber cmd_sub_, state_sub_, controller_sub_;
+  ros::Subscriber cmd_sub_, state_sub_, controller_sub_, frame_sub_, waypoints_sub_, policy_cmd_sub_,
+      diagnostics_sub_;
+  std::map<std::string, std::string> policy_diag_;
+  ChainLatencyTracker latency_;
+  int frames_ = 0, policy_steps_ = 0, reached_steps_ = 0;
+  double first_frame_ = 0.0, last_frame_ = 0.0;
+  std::string model_ = "?";
   std::string source_ = "?", reason_ = "no mux state yet", controller_reason_;
   bool have_start_ = false;
   ros::Time start_;
