@@ -94,7 +94,8 @@ add_library(uni_nav_core
   src/core/joystick.cpp
   src/core/command_summary.cpp
   src/core/chair_simulator.cpp
-  src/core/chain_latency.cpp)
+  src/core/chain_latency.cpp
+  src/core/stop_inputs.cpp)
 target_include_directories(uni_nav_core PUBLIC include ${EIGEN3_INCLUDE_DIRS})
 
 # --- MCAP library (ROS-free): reader, writer, recovery, message decoding. -----------------------------------------
@@ -241,12 +242,13 @@ install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_na
 install(DIRECTORY include/uni_nav/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config urdf rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/make_scenario_bags.py scripts/camera_mount.py scripts/scripted_joystick.py
+                      scripts/chain_viz.py
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # --- Tests. ----------------------------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary chair_simulator chain_latency)
+  foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary chair_simulator chain_latency stop_inputs)
     catkin_add_gtest(${t}_test test/unit/${t}_test.cpp)
     target_link_libraries(${t}_test uni_nav_core gtest_main)
   endforeach()
@@ -389,11 +391,18 @@ if(CATKIN_ENABLE_TESTING)
     add_rostest(test/rostest/policy_node.test DEPENDENCIES policy_node random_models sample_recording mcap_to_bag)
     set_tests_properties(_ctest_uni_nav_rostest_test_rostest_policy_node.test PROPERTIES FIXTURES_REQUIRED policy_bag
                          ENVIRONMENT "UNI_NAV_POLICY_BAG=${UNI_NAV_POLICY_BAG};UNI_NAV_MODELS=${UNI_NAV_MODELS_DIR}")
+    # The full deployed chain with failure injection: policy (torch) + receiver + controller + mux + sim chair on
+    # both cores; timing-sensitive, so it runs alone (PROCESSORS 2).
+    add_rostest(test/rostest/full_chain.test DEPENDENCIES policy_node phone_receiver_node uni_phone_sim
+                waypoint_controller_node deadman_mux_node sim_chair_node random_models sample_recording sample_topomap)
+    set_tests_properties(_ctest_uni_nav_rostest_test_rostest_full_chain.test PROPERTIES PROCESSORS 2
+                         ENVIRONMENT "UNI_NAV_MODELS=${UNI_NAV_MODELS_DIR};UNI_NAV_SAMPLE_TOPOMAP=${UNI_NAV_SAMPLE_TOPOMAP}")
   endif()
 
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
   list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test
-       test/rostest/phone_stream.test test/rostest/phone_opencv.test test/rostest/policy_node.test)
+       test/rostest/phone_stream.test test/rostest/phone_opencv.test test/rostest/policy_node.test
+       test/rostest/full_chain.test)
   foreach(t ${UNI_NAV_ROSTESTS})
     add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node
                 sim_chair_node)

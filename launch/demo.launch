@@ -17,7 +17,7 @@
   <arg name="recording" default="$(optenv UNI_NAV_SAMPLE_RECORDING)" doc="MCAP recording streamed by uni_phone_sim"/>
   <arg name="port" default="5650" doc="receiver port on 127.0.0.1"/>
   <arg name="key_file" default="$(find uni_nav)/test/data/phone_test.key" doc="the demo's pre-shared key (test only)"/>
-  <arg name="press_at" default="3.0" doc="s after start the scripted enable button is pressed"/>
+  <arg name="press_at" default="1.0" doc="s after the policy's first waypoints the scripted enable button is pressed"/>
   <arg name="hold" default="0.0" doc="s it is held (0: for ever)"/>
   <arg name="duration" default="0.0" doc="s of cmd_vel after which the demo ends with its summary (0: until Ctrl-C)"/>
   <arg name="rviz" default="false"/>
@@ -41,6 +41,7 @@
   <node pkg="uni_nav" type="scripted_joystick.py" name="scripted_joystick" output="$(arg output)">
     <param name="press_at" value="$(arg press_at)"/>
     <param name="hold" value="$(arg hold)"/>
+    <param name="press_after_topic" value="waypoints"/>
   </node>
   <node pkg="uni_nav" type="sim_chair_node" name="sim_chair" output="$(arg output)">
     <rosparam command="load" file="$(find uni_nav)/config/sim_chair.yaml"/>

@@ -12,6 +12,7 @@
   <arg name="waypoints_topic" default="waypoints" doc="uni_nav/Waypoints from the policy"/>
   <arg name="cmd_vel_topic" default="cmd_vel" doc="geometry_msgs/Twist to the chair's controller"/>
   <arg name="stop_topic" default="" doc="std_msgs/Bool stop input of the mux (e.g. camera/stale from phone_receiver_node); empty = none"/>
+  <arg name="stop_topics" default="[]" doc="more stop inputs, a YAML list (e.g. [camera/stale, waypoint_controller/stale])"/>
   <arg name="output" default="log" doc="screen | log"/>
 
   <node if="$(arg use_joystick)" pkg="uni_nav" type="joystick_node" name="joystick" output="$(arg output)">
@@ -29,6 +30,7 @@
   <node pkg="uni_nav" type="deadman_mux_node" name="deadman_mux" output="$(arg output)" required="true">
     <rosparam command="load" file="$(arg mux_config)"/>
     <param name="inhibit_topic" value="$(arg stop_topic)"/>
+    <rosparam param="inhibit_topics" subst_value="true">$(arg stop_topics)</rosparam>
     <remap from="cmd_vel" to="$(arg cmd_vel_topic)"/>
   </node>
 </launch>

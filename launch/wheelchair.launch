@@ -37,7 +37,8 @@
   <arg name="controller_mode" default="geometric" doc="geometric | reference"/>
   <arg name="mux_config" default="$(find uni_nav)/config/deadman_mux.yaml"/>
   <arg name="controller_config" default="$(find uni_nav)/config/waypoint_controller.yaml"/>
-  <arg name="stop_on_stale_camera" default="true" doc="the mux blocks the policy while camera/stale is true"/>
+  <arg name="stop_on_stale_camera" default="true" doc="the mux blocks the policy while camera/stale is true (and,
+       always, while waypoint_controller/stale is: no valid waypoints); re-arming needs a new press once clear"/>
   <arg name="rviz" default="false" doc="start rviz with rviz/wheelchair.rviz"/>
   <arg name="output" default="screen"/>
 
@@ -62,7 +63,9 @@
     <arg name="output" value="$(arg output)"/>
   </include>
 
-  <node pkg="uni_nav" type="policy_node" name="policy" output="$(arg output)" required="true">
+  <!-- Not required: a crashed policy must not take the mux down (it commands zero and keeps the joystick's teleop);
+       it is restarted, and the chair moves again only after a new press of the enable button. -->
+  <node pkg="uni_nav" type="policy_node" name="policy" output="$(arg output)" respawn="true" respawn_delay="2">
     <rosparam command="load" file="$(arg policy_config)"/>
     <param name="model_file" value="$(arg model_file)"/>
     <param name="goal_image" value="$(arg goal_image)"/>
@@ -78,10 +81,13 @@
     <arg name="mux_config" value="$(arg mux_config)"/>
     <arg name="controller_config" value="$(arg controller_config)"/>
     <arg name="cmd_vel_topic" value="$(arg cmd_vel_topic)"/>
-    <arg name="stop_topic" value="camera/stale" if="$(arg stop_on_stale_camera)"/>
-    <arg name="stop_topic" value="" unless="$(arg stop_on_stale_camera)"/>
+    <arg name="stop_topics" value="[camera/stale, waypoint_controller/stale]" if="$(arg stop_on_stale_camera)"/>
+    <arg name="stop_topics" value="[waypoint_controller/stale]" unless="$(arg stop_on_stale_camera)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
 
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find uni_nav)/rviz/wheelchair.rviz"/>
+  <group if="$(arg rviz)">
+    <node pkg="uni_nav" type="chain_viz.py" name="chain_viz"/>
+    <node pkg="rviz" type="rviz" name="rviz" args="-d $(find uni_nav)/rviz/wheelchair.rviz"/>
+  </group>
 </launch>

@@ -20,7 +20,7 @@ port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1
 phone_port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 export ROS_MASTER_URI="http://localhost:$port"
 echo "[main] demo.launch for ${duration} s of cmd_vel: uni_phone_sim -> phone_receiver -> policy (random-initialised" \
-     "ViNT) -> waypoint_controller -> deadman_mux (scripted enable button, pressed at 3 s) -> sim_chair"
+     "ViNT) -> waypoint_controller -> deadman_mux (scripted enable button, pressed 1 s after the first waypoints) -> sim_chair"
 echo "[main] master :$port, phone port :$phone_port; node logs: $ROS_HOME/log/latest/"
 # Show the monitor's table and summary (and any error), not roslaunch's start-up chatter or the nodes' WARN lines
 # (each zero's reason is in the table; the full logs are in the folder above).

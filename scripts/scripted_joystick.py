@@ -2,7 +2,9 @@
 """scripted_joystick.py: a joystick whose enable (deadman) button is pressed by a script, for the demo and the tests.
 
 Publishes sensor_msgs/Joy on `joy` at ~rate (20 Hz): all axes neutral (0.0), all buttons released except
-~enable_button, which is held from ~press_at s after start for ~hold s (0 = for ever), then released. The button is
+~enable_button, which is held from ~press_at s after start for ~hold s (0 = for ever), then released. With
+~press_after_topic, "start" is the first message on that topic (e.g. waypoints: the operator presses once the
+policy is running, as the mux refuses a press while its stop inputs block). The button is
 seen released before the press (~press_at > 0), as deadman_mux_node requires to arm. Defaults match
 config/deadman_mux.yaml (enable_button 5 = RB) and an Xbox-layout pad (8 axes, 11 buttons).
 Unknown private parameters make it refuse to start (exit 1). See README.md, "ROS API".
@@ -17,7 +19,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from uni_nav_params import read_params as read_shared  # noqa: E402  (the scripts folder)
 
 DEFAULTS = {"rate": 20.0, "enable_button": 5, "press_at": 1.0, "hold": 0.0, "num_axes": 8, "num_buttons": 11,
-            "frame_id": "joy"}
+            "frame_id": "joy", "press_after_topic": ""}
 
 
 def read_params():
@@ -49,13 +51,22 @@ def main():
     rate = rospy.Rate(p["rate"])
     while not rospy.is_shutdown() and rospy.Time.now().is_zero():  # sim time: wait for the first clock
         rospy.sleep(0.01)
-    start = rospy.Time.now()
+    start = [None if p["press_after_topic"] else rospy.Time.now()]
+
+    def first_message(_msg):
+        if start[0] is None:
+            start[0] = rospy.Time.now()
+            rospy.loginfo("scripted_joystick: first message on %s", sub.resolved_name)
+
+    if p["press_after_topic"]:
+        sub = rospy.Subscriber(p["press_after_topic"], rospy.AnyMsg, first_message, queue_size=1)
+        rospy.loginfo("scripted_joystick: the script starts at the first message on %s", sub.resolved_name)
     rospy.loginfo("scripted_joystick: button %d pressed at +%.2f s, %s", p["enable_button"], p["press_at"],
                   "held for ever" if p["hold"] == 0 else "held %.2f s" % p["hold"])
     was_pressed = False
     while not rospy.is_shutdown():
         now = rospy.Time.now()
-        t = (now - start).to_sec()
+        t = (now - start[0]).to_sec() if start[0] is not None else -1.0
         pressed = t >= p["press_at"] and (p["hold"] == 0 or t < p["press_at"] + p["hold"])
         if pressed != was_pressed:
             was_pressed = pressed

@@ -78,6 +78,9 @@ ControlLawResult referenceLaw(const Waypoint2D& target, const WaypointController
 struct ControllerOutput {
   Twist2D cmd;
   bool tracking = false;  ///< a valid waypoint is being tracked (cmd may still be zero: stand-still prediction)
+  /// No valid waypoints to act on (none yet, stale, rejected, bad clock): the policy is not delivering. Not set for a
+  /// reached goal or a stand-still prediction, which are the policy's decisions.
+  bool fault = false;
   std::string reason;
   Waypoint2D target;
   bool has_target = false;

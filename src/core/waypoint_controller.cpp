@@ -181,6 +181,7 @@ void WaypointController::rejectWaypoints(double t, const std::string& why) {
 ControllerOutput WaypointController::stop(ControllerOutput out, const std::string& why) {
   out.cmd = Twist2D{};
   out.tracking = false;
+  out.fault = true;
   out.reason = why;
   last_output_ = Twist2D{};
   return out;
@@ -210,7 +211,11 @@ ControllerOutput WaypointController::update(double t) {
     return stop(out, format("stale waypoints (stamp %.3f s old > %.3f s)", out.stamp_age, options_.waypoint_timeout));
   if (out.stamp_age < -options_.waypoint_timeout)
     return stop(out, format("waypoint stamp %.3f s in the future", -out.stamp_age));
-  if (waypoints_.reached_goal) return stop(out, "goal reached");
+  if (waypoints_.reached_goal) {
+    out = stop(out, "goal reached");
+    out.fault = false;  // the policy's decision, not a failure to deliver
+    return out;
+  }
 
   const Waypoint2D& target = waypoints_.poses[static_cast<size_t>(waypoints_.track_index)];
   out.target = target;

@@ -6,12 +6,15 @@
 #include <sensor_msgs/Joy.h>
 #include <std_msgs/Bool.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <vector>
 
 #include "uni_nav/MuxState.h"
 #include "uni_nav/command_summary.h"
 #include "uni_nav/deadman_mux.h"
+#include "uni_nav/stop_inputs.h"
 #include "uni_nav/ros/params.h"
 #include "uni_nav/ros/safe_spin.h"
 
@@ -20,7 +23,7 @@ namespace uni_nav {
 class DeadmanMuxNode {
  public:
   DeadmanMuxNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const DeadmanMuxOptions& options, bool policy_stamped,
-                 const std::string& inhibit_topic)
+                 const std::vector<std::string>& inhibit_topics)
       : mux_(options) {
     cmd_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel", 1, /*latch=*/false);
     state_pub_ = pnh.advertise<MuxState>("state", 10);
@@ -31,11 +34,27 @@ class DeadmanMuxNode {
     else
       policy_sub_ =
           nh.subscribe("cmd_vel_policy", 1, &DeadmanMuxNode::onTwist, this, ros::TransportHints().tcpNoDelay());
-    if (options.use_inhibit) {
-      inhibit_sub_ = nh.subscribe(inhibit_topic, 10, &DeadmanMuxNode::onInhibit, this, ros::TransportHints().tcpNoDelay());
+    if (inhibit_topics.size() == 1) {
+      inhibit_sub_ = nh.subscribe(inhibit_topics[0], 10, &DeadmanMuxNode::onInhibit, this,
+                                  ros::TransportHints().tcpNoDelay());
       inhibit_what_ = inhibit_sub_.getTopic() + " true";
       ROS_INFO("deadman_mux: stop input %s (std_msgs/Bool, true or silent for %.3f s blocks the policy)",
                inhibit_sub_.getTopic().c_str(), options.inhibit_timeout);
+    } else if (inhibit_topics.size() > 1) {
+      // Several stop inputs: combined here (StopInputs), fed to the mux as one input on every message and cycle.
+      std::vector<std::string> names;
+      for (std::size_t i = 0; i < inhibit_topics.size(); ++i) {
+        boost::function<void(const std_msgs::Bool::ConstPtr&)> cb = [this, i](const std_msgs::Bool::ConstPtr& m) {
+          stops_->on(i, ros::Time::now().toSec(), m->data);
+          feedStops(ros::Time::now().toSec());
+        };
+        stop_subs_.push_back(nh.subscribe<std_msgs::Bool>(inhibit_topics[i], 10, cb, ros::VoidConstPtr(),
+                                                          ros::TransportHints().tcpNoDelay()));
+        names.push_back(stop_subs_.back().getTopic());
+        ROS_INFO("deadman_mux: stop input %s (std_msgs/Bool, true or silent for %.3f s blocks the policy)",
+                 names.back().c_str(), options.inhibit_timeout);
+      }
+      stops_ = std::make_unique<StopInputs>(names, options.inhibit_timeout);
     }
     updater_.setHardwareID("none");
     updater_.add("deadman mux", this, &DeadmanMuxNode::diagnose);
@@ -78,8 +97,15 @@ class DeadmanMuxNode {
     ++policy_count_;
   }
 
+  void feedStops(double now) {
+    const std::string problem = stops_->problem(now);
+    mux_.onInhibit(now, !problem.empty(), problem);
+    inhibit_active_ = !problem.empty();
+  }
+
   void onTimer(const ros::TimerEvent&) {
     const ros::Time now = ros::Time::now();
+    if (stops_) feedStops(now.toSec());
     last_ = mux_.update(now.toSec());
     geometry_msgs::Twist cmd;
     cmd.linear.x = last_.cmd.linear;
@@ -139,12 +165,16 @@ class DeadmanMuxNode {
     stat.add("joy messages", joy_count_);
     stat.add("policy messages", policy_count_);
     if (mux_.options().use_inhibit) stat.add("stop input active", inhibit_active_);
+    if (stops_)
+      for (std::size_t i = 0; i < stops_->size(); ++i) stat.add("stop input " + stops_->name(i), stops_->active(i));
   }
 
   DeadmanMux mux_;
   MuxOutput last_;
   ros::Publisher cmd_pub_, state_pub_;
   ros::Subscriber joy_sub_, policy_sub_, inhibit_sub_;
+  std::vector<ros::Subscriber> stop_subs_;
+  std::unique_ptr<StopInputs> stops_;
   std::string inhibit_what_;
   bool inhibit_active_ = false;
   ros::Timer timer_;
@@ -184,16 +214,26 @@ int main(int argc, char** argv) {
   params.get("actuation_threshold", o.actuation_threshold);
   params.get("policy_stamped", policy_stamped);
   std::string inhibit_topic;
+  std::vector<std::string> inhibit_topics, stop_topics;
   params.get("inhibit_topic", inhibit_topic);
+  params.get("inhibit_topics", inhibit_topics);
   params.get("inhibit_timeout", o.inhibit_timeout);
-  o.use_inhibit = !inhibit_topic.empty();
+  // ~inhibit_topic and ~inhibit_topics together: every named topic is a stop input (duplicates once).
+  if (!inhibit_topic.empty()) stop_topics.push_back(inhibit_topic);
+  for (const auto& t : inhibit_topics) {
+    if (!t.empty() && std::find(stop_topics.begin(), stop_topics.end(), t) == stop_topics.end())
+      stop_topics.push_back(t);
+  }
+  o.use_inhibit = !stop_topics.empty();
   params.allow("diagnostic_period");
   auto problems = params.problems();
+  for (const auto& t : inhibit_topics)
+    if (t.empty()) problems.push_back("~inhibit_topics: an empty topic name");
   const auto invalid = o.validate();
   problems.insert(problems.end(), invalid.begin(), invalid.end());
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
 
-  uni_nav::DeadmanMuxNode node(nh, pnh, o, policy_stamped, inhibit_topic);
+  uni_nav::DeadmanMuxNode node(nh, pnh, o, policy_stamped, stop_topics);
   uni_nav::spinWithSafeShutdown([&node] { node.publishZero(); });
   return 0;
 }

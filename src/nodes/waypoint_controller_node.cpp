@@ -3,6 +3,7 @@
 #include <geometry_msgs/Twist.h>
 #include <geometry_msgs/TwistStamped.h>
 #include <ros/ros.h>
+#include <std_msgs/Bool.h>
 #include <tf2/LinearMath/Matrix3x3.h>
 #include <tf2/LinearMath/Quaternion.h>
 #include <tf2_geometry_msgs/tf2_geometry_msgs.h>
@@ -49,6 +50,9 @@ class WaypointControllerNode {
     else
       cmd_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel_policy", 1);
     state_pub_ = pnh.advertise<ControllerState>("state", 10);
+    // true while the controller has no valid waypoints (none yet, stale, rejected): a stop input of deadman_mux, so
+    // that after the policy fails the chair moves again only after a new press of the enable button.
+    stale_pub_ = pnh.advertise<std_msgs::Bool>("stale", 10);
     sub_ = nh.subscribe("waypoints", 1, &WaypointControllerNode::onWaypoints, this, ros::TransportHints().tcpNoDelay());
     updater_.setHardwareID("none");
     updater_.add("waypoint controller", this, &WaypointControllerNode::diagnose);
@@ -136,6 +140,9 @@ class WaypointControllerNode {
     s.linear = last_.cmd.linear;
     s.angular = last_.cmd.angular;
     state_pub_.publish(s);
+    std_msgs::Bool stale;
+    stale.data = last_.fault;
+    stale_pub_.publish(stale);
 
     ++cycles_;
     if (!last_.tracking) ++stopped_cycles_;
@@ -172,7 +179,7 @@ class WaypointControllerNode {
   bool stamped_;
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
-  ros::Publisher cmd_pub_, state_pub_;
+  ros::Publisher cmd_pub_, state_pub_, stale_pub_;
   ros::Subscriber sub_;
   ros::Timer timer_;
   diagnostic_updater::Updater updater_;

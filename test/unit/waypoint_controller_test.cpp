@@ -194,6 +194,7 @@ TEST(WaypointController, StandStillPredictionStopsWithExplicitZero) {
   const auto out = run(c, t, 1.0, line(0, 0.01));
   EXPECT_TRUE(out.cmd.isZero());
   EXPECT_TRUE(out.tracking);
+  EXPECT_FALSE(out.fault) << "a stand-still prediction is the policy's decision, not a fault";
   EXPECT_NE(out.reason.find("stand still"), std::string::npos);
 }
 
@@ -211,6 +212,17 @@ TEST(WaypointController, StaleByArrivalGivesZero) {
   EXPECT_GT(out.arrival_age, 1.0);
   EXPECT_LE(out.arrival_age, 1.0 + 0.05 + 1e-9);
   EXPECT_NE(out.reason.find("stale waypoints (arrived"), std::string::npos) << out.reason;
+  EXPECT_TRUE(out.fault);
+}
+
+TEST(WaypointController, FaultFlagFollowsTheWaypointsNotTheCommand) {
+  WaypointController c{WaypointControllerOptions{}};
+  EXPECT_TRUE(c.update(1.0).fault) << "no waypoints yet";
+  double t = 10.0;
+  const auto tracking = run(c, t, 1.0, line(0, 0.3));
+  EXPECT_FALSE(tracking.fault);
+  c.rejectWaypoints(t, "no transform");
+  EXPECT_TRUE(c.update(t + 0.05).fault);
 }
 
 TEST(WaypointController, StaleByStampGivesZero) {
@@ -234,6 +246,7 @@ TEST(WaypointController, ReachedGoalGivesZeroAndKeepsRunning) {
   const auto out = c.update(t + 0.05);
   EXPECT_TRUE(out.cmd.isZero());
   EXPECT_EQ(out.reason, "goal reached");
+  EXPECT_FALSE(out.fault);
   EXPECT_FALSE(run(c, t, 2.0, line(0, 0.3)).cmd.isZero());
 }
 
