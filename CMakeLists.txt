@@ -340,6 +340,9 @@ if(CATKIN_ENABLE_TESTING)
   # The robot models (urdf/): structure, dimensions, and check_urdf where installed (liburdfdom-tools).
   add_test(NAME urdf_models COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_urdf_models.py
            ${PROJECT_SOURCE_DIR}/urdf)
+  # Every launch file parses with its defaults and starts what it documents; the rviz configs are valid.
+  add_test(NAME launch_files COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
+           ${PROJECT_SOURCE_DIR}/test/check_launch_files.py ${PROJECT_SOURCE_DIR})
 
   # rostests that read the MCAP fixtures.
   foreach(t replay_fixture)
