@@ -536,6 +536,11 @@ def read_trial_bag(path, topics=None, enable_button=DEFAULT_ENABLE_BUTTON, progr
             info = bag.get_type_and_topic_info().topics
         except Exception as e:
             raise BagError("cannot read the bag's index: %s: %s" % (type(e).__name__, e))
+        # `rosbag record` keeps relative names as given ("cmd_vel" for /cmd_vel): accept either spelling.
+        for key, topic in list(topics.items()):
+            other = topic[1:] if topic.startswith("/") else "/" + topic
+            if topic not in info and other in info:
+                topics[key] = other
         if topics["cmd_vel"] not in info:
             present = ", ".join(sorted(info)) or "no topics at all"
             raise BagError("no %s topic (geometry_msgs/Twist) in the bag, which holds %s"

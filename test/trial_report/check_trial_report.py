@@ -392,6 +392,16 @@ def end_to_end(work):
     env.pop("PYTHONPATH", None)
     _, t = one(["--type", "stop", "--scenario", "Uncut curb"], env=env)
     check(t["outcome"] == "success", "without uni_nav on PYTHONPATH: %s" % t.get("reason"))
+    # `rosbag record` of relative names (record_trial.launch before it resolved them) stores "cmd_vel", not "/cmd_vel".
+    import rosbag
+    rel_bag = os.path.join(work, "relative_names.bag")
+    with rosbag.Bag(a_bag) as src, rosbag.Bag(rel_bag, "w") as dst:
+        for topic, msg, stamp in src.read_messages():
+            dst.write(topic.lstrip("/"), msg, stamp)
+    q = run([rel_bag, "--type", "stop", "--scenario", "Uncut curb", "--out", os.path.join(work, "rel")], 0)
+    with open(os.path.join(work, "rel", "report.json")) as f:
+        t = json.load(f)["trials"][0]
+    check(t["outcome"] == "success", "relative topic names: %s" % t.get("reason"))
     p = run([os.path.join(bags, "g_no_cmd_vel.bag"), "--type", "stop"], 1)
     check("g_no_cmd_vel.bag" in p.stderr and "/cmd_vel" in p.stderr, "no-/cmd_vel error:\n" + p.stderr)
     p = run([os.path.join(work, "missing.bag"), a_bag], 1)
