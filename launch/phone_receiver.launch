@@ -13,7 +13,10 @@
   <arg name="calibration_file" default="" doc="camera_calibration YAML (else the phone's intrinsics)"/>
   <arg name="config" default="$(find uni_nav)/config/phone_receiver.yaml"/>
   <arg name="output" default="screen"/>
-  <node pkg="uni_nav" type="phone_receiver_node" name="phone_receiver" output="$(arg output)" required="true">
+  <arg name="required" default="true" doc="end the launch if the receiver dies (false: see respawn)"/>
+  <arg name="respawn" default="false" doc="restart the receiver if it dies (needs required:=false)"/>
+  <node pkg="uni_nav" type="phone_receiver_node" name="phone_receiver" output="$(arg output)"
+        required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam command="load" file="$(arg config)"/>
     <param name="source" value="$(arg source)"/>
     <param name="url" value="$(arg url)"/>

@@ -61,6 +61,9 @@
     <arg name="port" value="$(arg port)"/>
     <arg name="config" value="$(arg receiver_config)"/>
     <arg name="output" value="$(arg output)"/>
+    <!-- A crashed receiver is restarted; meanwhile camera/stale is silent, which blocks the policy in the mux. -->
+    <arg name="required" value="false"/>
+    <arg name="respawn" value="true"/>
   </include>
 
   <!-- Not required: a crashed policy must not take the mux down (it commands zero and keeps the joystick's teleop);

@@ -123,7 +123,8 @@ def main():
             problems.append("~%s must be > 0 (got %g)" % (k, p[k]))
     if problems:
         for pr in problems:
-            rospy.logfatal("chain_viz: %s", pr)
+            rospy.logfatal("%s: %s", rospy.get_name(), pr)
+        rospy.logfatal("%s: refusing to start (%d parameter problem(s))", rospy.get_name(), len(problems))
         sys.exit(1)
     ChainViz(p)
     rospy.spin()

@@ -19,6 +19,7 @@ CASES = [
     ("deadman_mux_node", ["_enable_button:=-2"], "~enable_button"),
     ("deadman_mux_node", ["_rate:=fast"], "~rate must be a number"),
     ("deadman_mux_node", ["_enable_buton:=3"], "unknown parameter ~enable_buton"),
+    ("deadman_mux_node", ["_inhibit_topics:=camera/stale"], "~inhibit_topics must be a list of strings"),
     ("waypoint_controller_node", ["_mode:=pd"], "~mode"),
     ("waypoint_controller_node", ["_waypoint_timeout:=0"], "~waypoint_timeout"),
     ("waypoint_controller_node", ["_max_linear_speed:=-0.3"], "~max_linear_speed"),
@@ -31,6 +32,9 @@ CASES = [
     ("camera_mount.py", ["_z:=high"], "~z must be a finite number"),
     ("scripted_joystick.py", ["_enable_button:=11"], "~enable_button"),
     ("scripted_joystick.py", ["_hold_for:=1.0"], "unknown parameter ~hold_for"),
+    ("scripted_joystick.py", ["_press_after_topic:=3"], "~press_after_topic must be a string"),
+    ("chain_viz.py", ["_rate:=0.0"], "~rate must be > 0"),
+    ("chain_viz.py", ["_frame_id:=map"], "unknown parameter ~frame_id"),
 ]
 
 
