@@ -42,6 +42,8 @@
     <param name="press_at" value="$(arg press_at)"/>
     <param name="hold" value="$(arg hold)"/>
     <param name="press_after_topic" value="waypoints"/>
+    <!-- As an operator would: a refused press (e.g. the policy not yet delivering) is released and pressed again. -->
+    <param name="retry_after" value="2.0"/>
   </node>
   <node pkg="uni_nav" type="sim_chair_node" name="sim_chair" output="$(arg output)">
     <rosparam command="load" file="$(find uni_nav)/config/sim_chair.yaml"/>

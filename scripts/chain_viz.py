@@ -28,7 +28,7 @@ except ImportError as e:  # say what is missing: the package's messages (source 
     sys.stderr.write("chain_viz: cannot import uni_nav.msg (%s); source scripts/env.sh or devel/setup.bash\n" % e)
     raise
 
-DEFAULTS = {"frame": "base_link", "rate": 10.0, "arrow_scale": 2.0, "text_height": 0.12, "text_z": 1.6}
+DEFAULTS = {"frame": "base_link", "rate": 10.0, "arrow_scale": 2.0, "text_height": 0.08, "text_z": 1.6}
 
 
 def colour(r, g, b, a=1.0):

@@ -33,6 +33,7 @@ CASES = [
     ("scripted_joystick.py", ["_enable_button:=11"], "~enable_button"),
     ("scripted_joystick.py", ["_hold_for:=1.0"], "unknown parameter ~hold_for"),
     ("scripted_joystick.py", ["_press_after_topic:=3"], "~press_after_topic must be a string"),
+    ("scripted_joystick.py", ["_retry_after:=-1.0"], "~retry_after must be >= 0"),
     ("chain_viz.py", ["_rate:=0.0"], "~rate must be > 0"),
     ("chain_viz.py", ["_frame_id:=map"], "unknown parameter ~frame_id"),
 ]
