@@ -401,12 +401,17 @@ if(CATKIN_ENABLE_TESTING)
                 waypoint_controller_node deadman_mux_node sim_chair_node random_models sample_recording sample_topomap)
     set_tests_properties(_ctest_uni_nav_rostest_test_rostest_full_chain.test PROPERTIES PROCESSORS 2
                          ENVIRONMENT "UNI_NAV_MODELS=${UNI_NAV_MODELS_DIR};UNI_NAV_SAMPLE_TOPOMAP=${UNI_NAV_SAMPLE_TOPOMAP}")
+    # inspect_recording.launch with a policy: the rviz config's policy displays get data.
+    add_rostest(test/rostest/inspect_policy.test DEPENDENCIES policy_node mcap_replay_node random_models
+                sample_recording sample_topomap)
+    set_tests_properties(_ctest_uni_nav_rostest_test_rostest_inspect_policy.test PROPERTIES PROCESSORS 2
+                         ENVIRONMENT "UNI_NAV_MODELS=${UNI_NAV_MODELS_DIR};UNI_NAV_SAMPLE_TOPOMAP=${UNI_NAV_SAMPLE_TOPOMAP}")
   endif()
 
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
   list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test
        test/rostest/phone_stream.test test/rostest/phone_opencv.test test/rostest/policy_node.test
-       test/rostest/full_chain.test)
+       test/rostest/full_chain.test test/rostest/inspect_policy.test)
   foreach(t ${UNI_NAV_ROSTESTS})
     add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node
                 sim_chair_node)

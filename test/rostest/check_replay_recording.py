@@ -31,11 +31,14 @@ EXPECT = {  # topic: (type, rate Hz in recording time, frame_id)
 
 
 def rviz_topics(path):
-    """Every topic an rviz config displays."""
+    """Every topic an rviz config displays, except the displays of the policy (named "... (model_file)"), which
+    have data only when inspect_recording.launch runs one."""
     found = []
 
     def walk(node):
         if isinstance(node, dict):
+            if "model_file" in str(node.get("Name", "")):
+                return
             for k, v in node.items():
                 if k in ("Topic", "Image Topic") and isinstance(v, str) and v.startswith("/"):
                     found.append(v)
