@@ -17,6 +17,7 @@ import threading
 
 import rospy
 from geometry_msgs.msg import Point, Twist
+from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -32,7 +33,6 @@ DEFAULTS = {"frame": "base_link", "rate": 10.0, "arrow_scale": 2.0, "text_height
 
 
 def colour(r, g, b, a=1.0):
-    from std_msgs.msg import ColorRGBA
     return ColorRGBA(r, g, b, a)
 
 

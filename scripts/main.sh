@@ -16,8 +16,12 @@ for f in "$UNI_NAV_BUILD/devel/lib/uni_nav/policy_node" "$UNI_NAV_MODELS/vint_ra
          "$UNI_NAV_SAMPLE_TOPOMAP/topomap.yaml"; do
   [ -e "$f" ] || { echo "main.sh: $f missing: not built; run scripts/setup.sh" >&2; exit 1; }
 done
-port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-phone_port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+# Two free ports (the master's and the phone stream's), so the demo never collides with a running ROS system.
+read -r port phone_port < <(/usr/bin/python3 -c '
+import socket
+socks = [socket.socket() for _ in range(2)]
+for s in socks: s.bind(("127.0.0.1", 0))
+print(*(s.getsockname()[1] for s in socks))')
 export ROS_MASTER_URI="http://localhost:$port"
 echo "[main] demo.launch for ${duration} s of cmd_vel: uni_phone_sim -> phone_receiver -> policy (random-initialised" \
      "ViNT) -> waypoint_controller -> deadman_mux (scripted enable button, pressed 1 s after the first waypoints) -> sim_chair"

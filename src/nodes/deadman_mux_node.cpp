@@ -34,27 +34,23 @@ class DeadmanMuxNode {
     else
       policy_sub_ =
           nh.subscribe("cmd_vel_policy", 1, &DeadmanMuxNode::onTwist, this, ros::TransportHints().tcpNoDelay());
-    if (inhibit_topics.size() == 1) {
-      inhibit_sub_ = nh.subscribe(inhibit_topics[0], 10, &DeadmanMuxNode::onInhibit, this,
-                                  ros::TransportHints().tcpNoDelay());
-      inhibit_what_ = inhibit_sub_.getTopic() + " true";
-      ROS_INFO("deadman_mux: stop input %s (std_msgs/Bool, true or silent for %.3f s blocks the policy)",
-               inhibit_sub_.getTopic().c_str(), options.inhibit_timeout);
-    } else if (inhibit_topics.size() > 1) {
-      // Several stop inputs: combined here (StopInputs), fed to the mux as one input on every message and cycle.
+    if (!inhibit_topics.empty()) {
+      // The stop inputs, one or several, combined here (StopInputs) and fed to the mux as its one stop input on every
+      // message and every cycle; StopInputs names which input blocks and does the per-input silence timeout.
       std::vector<std::string> names;
-      for (std::size_t i = 0; i < inhibit_topics.size(); ++i) {
-        boost::function<void(const std_msgs::Bool::ConstPtr&)> cb = [this, i](const std_msgs::Bool::ConstPtr& m) {
-          stops_->on(i, ros::Time::now().toSec(), m->data);
-          feedStops(ros::Time::now().toSec());
-        };
-        stop_subs_.push_back(nh.subscribe<std_msgs::Bool>(inhibit_topics[i], 10, cb, ros::VoidConstPtr(),
-                                                          ros::TransportHints().tcpNoDelay()));
-        names.push_back(stop_subs_.back().getTopic());
-        ROS_INFO("deadman_mux: stop input %s (std_msgs/Bool, true or silent for %.3f s blocks the policy)",
-                 names.back().c_str(), options.inhibit_timeout);
-      }
+      for (const auto& topic : inhibit_topics) names.push_back(nh.resolveName(topic));
       stops_ = std::make_unique<StopInputs>(names, options.inhibit_timeout);
+      for (std::size_t i = 0; i < names.size(); ++i) {
+        boost::function<void(const std_msgs::Bool::ConstPtr&)> cb = [this, i](const std_msgs::Bool::ConstPtr& m) {
+          const double now = ros::Time::now().toSec();
+          stops_->on(i, now, m->data);
+          feedStops(now);
+        };
+        stop_subs_.push_back(
+            nh.subscribe<std_msgs::Bool>(names[i], 10, cb, ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
+        ROS_INFO("deadman_mux: stop input %s (std_msgs/Bool, true or silent for %.3f s blocks the policy)",
+                 names[i].c_str(), options.inhibit_timeout);
+      }
     }
     updater_.setHardwareID("none");
     updater_.add("deadman mux", this, &DeadmanMuxNode::diagnose);
@@ -80,11 +76,6 @@ class DeadmanMuxNode {
     joy.buttons.assign(msg->buttons.begin(), msg->buttons.end());
     mux_.onJoy(ros::Time::now().toSec(), joy);
     ++joy_count_;
-  }
-
-  void onInhibit(const std_msgs::Bool::ConstPtr& msg) {
-    mux_.onInhibit(ros::Time::now().toSec(), msg->data, inhibit_what_);
-    inhibit_active_ = msg->data;
   }
 
   void onTwist(const geometry_msgs::Twist::ConstPtr& msg) {
@@ -164,18 +155,18 @@ class DeadmanMuxNode {
     stat.addf("max cycle period (s)", "%.4f", max_period_);
     stat.add("joy messages", joy_count_);
     stat.add("policy messages", policy_count_);
-    if (mux_.options().use_inhibit) stat.add("stop input active", inhibit_active_);
-    if (stops_)
+    if (stops_) {
+      stat.add("stop input active", inhibit_active_);
       for (std::size_t i = 0; i < stops_->size(); ++i) stat.add("stop input " + stops_->name(i), stops_->active(i));
+    }
   }
 
   DeadmanMux mux_;
   MuxOutput last_;
   ros::Publisher cmd_pub_, state_pub_;
-  ros::Subscriber joy_sub_, policy_sub_, inhibit_sub_;
+  ros::Subscriber joy_sub_, policy_sub_;
   std::vector<ros::Subscriber> stop_subs_;
   std::unique_ptr<StopInputs> stops_;
-  std::string inhibit_what_;
   bool inhibit_active_ = false;
   ros::Timer timer_;
   diagnostic_updater::Updater updater_;

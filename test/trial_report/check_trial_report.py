@@ -398,7 +398,7 @@ def end_to_end(work):
     with rosbag.Bag(a_bag) as src, rosbag.Bag(rel_bag, "w") as dst:
         for topic, msg, stamp in src.read_messages():
             dst.write(topic.lstrip("/"), msg, stamp)
-    q = run([rel_bag, "--type", "stop", "--scenario", "Uncut curb", "--out", os.path.join(work, "rel")], 0)
+    run([rel_bag, "--type", "stop", "--scenario", "Uncut curb", "--out", os.path.join(work, "rel")], 0)
     with open(os.path.join(work, "rel", "report.json")) as f:
         t = json.load(f)["trials"][0]
     check(t["outcome"] == "success", "relative topic names: %s" % t.get("reason"))
