@@ -9,6 +9,15 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+# The chair-side build (docs/chair-side.md): only the motion-safety chain (messages, uni_nav_core, joystick driver,
+# deadman mux, waypoint controller, chair monitor, simulated chair, their tests), without LibTorch, OpenCV, OpenSSL or
+# protobuf, for the chair's own computer.
+option(UNI_NAV_CHAIR_SIDE "build only the chair-side safety chain (no LibTorch, OpenCV, OpenSSL, protobuf)" OFF)
+if(UNI_NAV_CHAIR_SIDE)
+  include(cmake/chair_side.cmake)
+  return()
+endif()
+
 set(UNI_NAV_MCAP_SOURCES
   src/mcap/status.cpp
   src/mcap/io.cpp
@@ -73,30 +82,20 @@ find_package(JPEG REQUIRED)
 # LibTorch (Debian libtorch-dev) for the policies; only src/policy/model.cpp and its tests include torch headers.
 find_package(Torch REQUIRED)
 
-add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg RawAudio.msg)
-add_service_files(FILES SetGoal.srv LoadTopomap.srv SetMode.srv)
-generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+include(cmake/messages.cmake)
 
 # UNI_NAV_SAMPLE_RECORDING for shells that source devel/setup.bash (or the install space's).
 catkin_add_env_hooks(50.uni_nav SHELLS sh DIRECTORY ${PROJECT_SOURCE_DIR}/scripts/env-hooks)
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_policy_core uni_nav_policy
+  LIBRARIES uni_nav_core uni_nav_ros_base uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros
+            uni_nav_policy_core uni_nav_policy uni_nav_topomap
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs visualization_msgs
                  message_runtime
   DEPENDS EIGEN3)
 
-# --- ROS-free core: the logic of every component, unit-tested without ROS. ---------------------------------------
-add_library(uni_nav_core
-  src/core/velocity.cpp
-  src/core/deadman_mux.cpp
-  src/core/waypoint_controller.cpp
-  src/core/joystick.cpp
-  src/core/command_summary.cpp
-  src/core/chair_simulator.cpp
-  src/core/chain_latency.cpp
-  src/core/stop_inputs.cpp)
-target_include_directories(uni_nav_core PUBLIC include ${EIGEN3_INCLUDE_DIRS})
+# --- The motion-safety chain: the ROS-free core (uni_nav_core), the chair's nodes and their tests. ----------------
+include(cmake/safety_chain.cmake)
 
 # --- MCAP library (ROS-free): reader, writer, recovery, message decoding. -----------------------------------------
 add_library(uni_nav_mcap ${UNI_NAV_MCAP_SOURCES})
@@ -151,13 +150,14 @@ install(TARGETS uni_phone_sim RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATI
 # Navigation policies (GNM / ViNT / NoMaD): torch-free preprocessing, DDPM, context and topological-map logic
 # (uni_nav_policy_core), and the LibTorch runtime + step engine (uni_nav_policy). docs/policy-export.md.
 include(cmake/policy_core.cmake)
-add_library(uni_nav_policy src/policy/model.cpp src/policy/policy.cpp src/policy/topomap_io.cpp)
+add_library(uni_nav_policy src/policy/model.cpp src/policy/policy.cpp src/policy/topomap_io.cpp
+            src/policy/node_options.cpp)
 target_include_directories(uni_nav_policy PUBLIC include ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(uni_nav_policy PUBLIC uni_nav_policy_core ${OpenCV_LIBS}
                       PRIVATE ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 set_target_properties(uni_nav_policy PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(uni_policy_bench src/tools/uni_policy_bench.cpp)
-target_link_libraries(uni_policy_bench uni_nav_policy)
+target_link_libraries(uni_policy_bench uni_nav_policy uni_nav_core)
 catkin_install_python(PROGRAMS scripts/export_policy.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES scripts/policy_models.py scripts/uni_nav_params.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Random-initialised models of the three real architectures (export_policy.py --random-init), made at build time for
@@ -186,30 +186,19 @@ install(TARGETS uni_mcap RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 add_executable(uni_mcap_bench src/tools/uni_mcap_bench.cpp)
 target_link_libraries(uni_mcap_bench uni_nav_mcap PkgConfig::ZSTD)
 
-# --- Thin ROS adapters. ----------------------------------------------------------------------------------------------
-add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp src/ros/mcap_conversion.cpp src/ros/image_conversion.cpp
-            src/ros/recording_conversion.cpp)
+# --- Thin ROS adapters (the laptop side; uni_nav_ros_base and the chair's nodes: cmake/safety_chain.cmake). ----------
+add_library(uni_nav_ros src/ros/mcap_conversion.cpp src/ros/image_conversion.cpp src/ros/recording_conversion.cpp)
 target_include_directories(uni_nav_ros PUBLIC include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(uni_nav_ros uni_nav_core uni_nav_mcap uni_nav_recording ${catkin_LIBRARIES} ${OpenCV_LIBS})
+target_link_libraries(uni_nav_ros uni_nav_ros_base uni_nav_core uni_nav_mcap uni_nav_recording ${catkin_LIBRARIES}
+                      ${OpenCV_LIBS})
 add_dependencies(uni_nav_ros ${PROJECT_NAME}_generate_messages_cpp)
 
-function(uni_nav_node name)
-  add_executable(${name} src/nodes/${name}.cpp)
-  target_include_directories(${name} PRIVATE include ${catkin_INCLUDE_DIRS})
-  target_link_libraries(${name} uni_nav_ros uni_nav_core ${catkin_LIBRARIES} Threads::Threads)
-  add_dependencies(${name} ${PROJECT_NAME}_generate_messages_cpp)
-  install(TARGETS ${name} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-endfunction()
-uni_nav_node(joystick_node)
-uni_nav_node(deadman_mux_node)
-uni_nav_node(waypoint_controller_node)
-uni_nav_node(chair_monitor_node)
-uni_nav_node(sim_chair_node)
 uni_nav_node(mcap_replay_node)
+target_link_libraries(mcap_replay_node uni_nav_ros)
 uni_nav_node(phone_receiver_node)
-target_link_libraries(phone_receiver_node uni_nav_phone ${OpenCV_LIBS})
+target_link_libraries(phone_receiver_node uni_nav_ros uni_nav_phone ${OpenCV_LIBS})
 uni_nav_node(policy_node)
-target_link_libraries(policy_node uni_nav_policy ${OpenCV_LIBS})
+target_link_libraries(policy_node uni_nav_ros uni_nav_policy ${OpenCV_LIBS})
 
 add_executable(uni_predict src/tools/uni_predict.cpp)
 target_include_directories(uni_predict PRIVATE include ${catkin_INCLUDE_DIRS})
@@ -236,7 +225,7 @@ if(UNI_NAV_SAMPLE_RECORDING)
   install(DIRECTORY ${UNI_NAV_SAMPLE_TOPOMAP} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/recordings)
 endif()
 
-install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros uni_nav_policy_core
+install(TARGETS uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros uni_nav_policy_core
         uni_nav_policy
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
@@ -249,10 +238,9 @@ catkin_install_python(PROGRAMS scripts/make_scenario_bags.py scripts/camera_moun
 # --- Tests. ----------------------------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary chair_simulator chain_latency stop_inputs)
-    catkin_add_gtest(${t}_test test/unit/${t}_test.cpp)
-    target_link_libraries(${t}_test uni_nav_core gtest_main)
-  endforeach()
+  # config_defaults_test (cmake/safety_chain.cmake) checks config/policy.yaml too in this build.
+  target_compile_definitions(config_defaults_test PRIVATE UNI_NAV_CONFIG_TEST_POLICY)
+  target_link_libraries(config_defaults_test uni_nav_policy)
   # MCAP: unit tests, tests against fixtures written by @mcap/core (test/mcap/js, installed by
   # scripts/setup.sh --tests; generated by the first test below), and the same tests under ASan/UBSan.
   set(UNI_NAV_MCAP_JS ${PROJECT_SOURCE_DIR}/test/mcap/js)
@@ -407,13 +395,6 @@ if(CATKIN_ENABLE_TESTING)
     set_tests_properties(_ctest_uni_nav_rostest_test_rostest_inspect_policy.test PROPERTIES PROCESSORS 2
                          ENVIRONMENT "UNI_NAV_MODELS=${UNI_NAV_MODELS_DIR};UNI_NAV_SAMPLE_TOPOMAP=${UNI_NAV_SAMPLE_TOPOMAP}")
   endif()
-
-  file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
-  list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test
-       test/rostest/phone_stream.test test/rostest/phone_opencv.test test/rostest/policy_node.test
-       test/rostest/full_chain.test test/rostest/inspect_policy.test)
-  foreach(t ${UNI_NAV_ROSTESTS})
-    add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node
-                sim_chair_node)
-  endforeach()
 endif()
+# Last: `rosrun uni_nav NAME` finds one executable per name (after every catkin_install_python and executable).
+include(cmake/rosrun.cmake)

@@ -17,6 +17,6 @@ if(CATKIN_ENABLE_TESTING)
   # functions, error and usage cases.
   add_test(NAME uni_trial_report COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
            ${UNI_NAV_TRIAL_REPORT_ROOT}/test/trial_report/check_trial_report.py
-           ${UNI_NAV_TRIAL_REPORT_ROOT}/scripts/uni_trial_report ${CMAKE_BINARY_DIR}/trial_report_test)
+           ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}/uni_trial_report ${CMAKE_BINARY_DIR}/trial_report_test)
   set_tests_properties(uni_trial_report PROPERTIES TIMEOUT 300)
 endif()

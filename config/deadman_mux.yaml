@@ -19,7 +19,13 @@ max_angular_accel: 2.0     # rad/s^2
 max_angular_decel: 3.0     # rad/s^2
 actuation_threshold: 0.05  # m/s; a linear command below it would not move the chair: sent as an explicit zero
 policy_stamped: false      # true: cmd_vel_policy is geometry_msgs/TwistStamped
-# Stop input (std_msgs/Bool): "" = none. With a topic (e.g. camera/stale from phone_receiver_node), the policy is blocked
-# while it is true, silent for longer than inhibit_timeout, or never heard; re-arming needs a new press once clear.
-inhibit_topic: ""
+# Stop inputs (std_msgs/Bool topics): [] = none. With topics (e.g. [camera/stale, waypoint_controller/stale]), the policy
+# is blocked while any is true, silent for longer than inhibit_timeout, or never heard; re-arming needs a new press once
+# clear. (The single ~inhibit_topic of earlier versions is still accepted, with a deprecation warning.)
+inhibit_topics: []
 inhibit_timeout: 1.0      # s, > 0
+# Who may send Joy. ROS 1 has no authentication: anything on the network can publish joy with the enable button held.
+joy_publishers: []         # node names whose Joy is accepted (relative: in the mux's namespace), e.g. [joystick]; [] = any
+joy_device: ""             # "": Joy from the joy topic; a js_event device (/dev/input/js0): the mux reads it itself, the
+                           # joy topic is not read (the mux publishes what it reads on it), joy_publishers must be []
+joy_deadzone: 0.05         # joy_device only: axis dead zone, as joystick_node's deadzone

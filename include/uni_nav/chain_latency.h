@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "uni_nav/percentile.h"
+
 namespace uni_nav {
 
 /// One frame's way through the chain (all times in seconds, one clock).
@@ -34,9 +36,8 @@ struct Percentiles {
   double p50 = 0.0, p99 = 0.0, max = 0.0;
 };
 
-/// Linear-interpolated percentile q in [0, 1] (numpy's default method) of unsorted values; n = 0 gives zeros.
+/// p50, p99 (uni_nav/percentile.h: linear interpolation, numpy's default) and max of unsorted values; n = 0 gives zeros.
 Percentiles percentiles(std::vector<double> values);
-double percentile(std::vector<double> values, double q);
 
 struct ChainLatencyStats {
   Percentiles receiver, policy, controller, mux, total;

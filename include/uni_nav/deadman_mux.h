@@ -75,10 +75,16 @@ class DeadmanMux {
   /// `options` must be valid (validate() empty); throws std::invalid_argument otherwise.
   explicit DeadmanMux(const DeadmanMuxOptions& options);
 
-  /// A Joy message arrived at time t (s).
-  void onJoy(double t, const JoyInput& joy);
-  /// A policy command arrived at time t (s). A non-finite command disarms and counts as not received.
-  void onPolicy(double t, const Twist2D& cmd);
+  /// A Joy message arrived at time t (s). Returns true when it disarmed a source that was armed (a release, the
+  /// stick pre-empting the policy, an invalid Joy): the caller should send a zero at once, not only on the next
+  /// output cycle (which sends one too), so that the release-to-zero time does not depend on the cycle's phase.
+  bool onJoy(double t, const JoyInput& joy);
+  /// The joystick itself was lost at time t (a device read by the caller: unplugged, read error): disarms everything
+  /// until a fresh Joy shows the button released and pressed anew. Returns true as onJoy does.
+  bool onJoyLost(double t, const std::string& why);
+  /// A policy command arrived at time t (s). A non-finite command disarms and counts as not received; returns true
+  /// when that disarmed an armed policy (send a zero at once, as for onJoy).
+  bool onPolicy(double t, const Twist2D& cmd);
   /// The stop input reported at time t (s): `active` blocks the policy; `what` names it in reasons ("camera stale").
   void onInhibit(double t, bool active, const std::string& what);
   /// One output cycle at time t (s): the command to send now.
@@ -95,6 +101,7 @@ class DeadmanMux {
   };
 
   bool checkClock(double t);
+  bool anyArmed() const { return policy_.armed || teleop_.armed; }
   void disarmAll(const std::string& why);
   void disarm(Latch& latch, const std::string& why);
   std::string joyProblem(const JoyInput& joy) const;

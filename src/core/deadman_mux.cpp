@@ -185,15 +185,17 @@ void DeadmanMux::handlePress(Latch& latch, bool held, bool needs_policy, double 
   latch.armed = true;
 }
 
-void DeadmanMux::onJoy(double t, const JoyInput& joy) {
-  if (!checkClock(t)) return;
+bool DeadmanMux::onJoy(double t, const JoyInput& joy) {
+  const bool was_policy = policy_.armed, was_teleop = teleop_.armed;
+  auto disarmed = [&] { return (was_policy && !policy_.armed) || (was_teleop && !teleop_.armed); };
+  if (!checkClock(t)) return disarmed();
   const std::string problem = joyProblem(joy);
   have_joy_ = true;
   last_joy_t_ = t;
   if (!problem.empty()) {
     joy_valid_ = false;
     disarmAll("invalid Joy: " + problem);
-    return;
+    return disarmed();
   }
   joy_valid_ = true;
   last_joy_ = joy;
@@ -204,6 +206,16 @@ void DeadmanMux::onJoy(double t, const JoyInput& joy) {
     handlePress(teleop_, teleop_held, false, t, "teleop button");
   }
   if (policy_.armed && !stickNeutral()) disarm(policy_, "joystick stick moved: teleop pre-empts the policy");
+  return disarmed();
+}
+
+bool DeadmanMux::onJoyLost(double t, const std::string& why) {
+  const bool was_armed = anyArmed();
+  if (!checkClock(t)) return was_armed;
+  disarmAll("joystick lost: " + why);
+  joy_valid_ = false;
+  have_joy_ = false;  // no Joy timeout to report: the loss is the reason
+  return was_armed;
 }
 
 void DeadmanMux::onInhibit(double t, bool active, const std::string& what) {
@@ -214,16 +226,19 @@ void DeadmanMux::onInhibit(double t, bool active, const std::string& what) {
   inhibit_what_ = what;
 }
 
-void DeadmanMux::onPolicy(double t, const Twist2D& cmd) {
-  if (!checkClock(t)) return;
+bool DeadmanMux::onPolicy(double t, const Twist2D& cmd) {
+  const bool was_armed = anyArmed();
+  if (!checkClock(t)) return was_armed && !anyArmed();
   if (!cmd.isFinite()) {
+    const bool was_policy = policy_.armed;
     disarm(policy_, "non-finite policy command");
     reason_ = "disarmed: non-finite policy command";
-    return;
+    return was_policy;
   }
   have_policy_ = true;
   last_policy_ = cmd;
   last_policy_t_ = t;
+  return false;
 }
 
 MuxOutput DeadmanMux::update(double t) {

@@ -16,6 +16,7 @@
 #include "uni_nav/Waypoints.h"
 #include "uni_nav/chain_latency.h"
 #include "uni_nav/command_summary.h"
+#include "uni_nav/node_options.h"
 #include "uni_nav/ros/params.h"
 
 namespace uni_nav {
@@ -158,16 +159,15 @@ class ChairMonitorNode {
 int main(int argc, char** argv) {
   ros::init(argc, argv, "chair_monitor");
   ros::NodeHandle nh, pnh("~");
-  double interval = 1.0, duration = 0.0;
+  uni_nav::ChairMonitorOptions o;
   uni_nav::ParamReader params(pnh);
-  params.get("interval", interval);
-  params.get("duration", duration);
+  params.read(o);
   auto problems = params.problems();
-  if (!(interval > 0.0)) problems.push_back("~interval must be > 0");
-  if (!(duration >= 0.0)) problems.push_back("~duration must be >= 0 (0: until shutdown)");
+  const auto invalid = o.validate();
+  problems.insert(problems.end(), invalid.begin(), invalid.end());
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
 
-  uni_nav::ChairMonitorNode node(nh, interval, duration);
+  uni_nav::ChairMonitorNode node(nh, o.interval, o.duration);
   while (ros::ok() && !node.done()) {
     ros::spinOnce();
     ros::WallDuration(0.02).sleep();

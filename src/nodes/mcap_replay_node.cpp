@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "uni_nav/mcap/reader.h"
+#include "uni_nav/node_options.h"
 #include "uni_nav/recording/profile.h"
 #include "uni_nav/recording/reader.h"
 #include "uni_nav/ros/mcap_conversion.h"
@@ -22,24 +23,6 @@
 #include "uni_nav/ros/params.h"
 
 namespace uni_nav {
-
-struct ReplayOptions {
-  std::string file;
-  double rate = 1.0;       ///< playback speed factor, > 0
-  double start = 0.0;      ///< s from the first message
-  double duration = 0.0;   ///< s; 0 = to the end
-  bool loop = false;
-  bool publish_clock = true;
-  double clock_rate = 100.0;  ///< Hz of /clock while waiting between messages
-  bool start_paused = false;
-  int queue_size = 10;
-  std::vector<std::string> topics;   ///< include only these (empty: all)
-  std::vector<std::string> exclude;  ///< never these
-  std::string topic_prefix;          ///< prepended to every published topic
-  double delay = 0.5;                ///< s to wait after advertising, before the first message
-  std::string profile = "auto";      ///< auto | default | none | a recording profile YAML file
-  bool decode_rgb = true;            ///< recording mode: also publish the decoded RGB image
-};
 
 class McapReplayNode {
  public:
@@ -317,29 +300,10 @@ int main(int argc, char** argv) {
   ros::NodeHandle nh, pnh("~");
   uni_nav::ReplayOptions o;
   uni_nav::ParamReader params(pnh);
-  params.get("file", o.file);
-  params.get("rate", o.rate);
-  params.get("start", o.start);
-  params.get("duration", o.duration);
-  params.get("loop", o.loop);
-  params.get("publish_clock", o.publish_clock);
-  params.get("clock_rate", o.clock_rate);
-  params.get("start_paused", o.start_paused);
-  params.get("queue_size", o.queue_size);
-  params.get("topics", o.topics);
-  params.get("exclude", o.exclude);
-  params.get("topic_prefix", o.topic_prefix);
-  params.get("delay", o.delay);
-  params.get("profile", o.profile);
-  params.get("decode_rgb", o.decode_rgb);
+  params.read(o);
   auto problems = params.problems();
-  if (o.file.empty()) problems.push_back("~file (the MCAP recording) must be set");
-  if (!(o.rate > 0.0)) problems.push_back("~rate must be > 0");
-  if (!(o.start >= 0.0)) problems.push_back("~start must be >= 0");
-  if (!(o.duration >= 0.0)) problems.push_back("~duration must be >= 0 (0: to the end)");
-  if (!(o.clock_rate > 0.0)) problems.push_back("~clock_rate must be > 0");
-  if (o.queue_size < 1) problems.push_back("~queue_size must be >= 1");
-  if (!(o.delay >= 0.0)) problems.push_back("~delay must be >= 0");
+  const auto invalid = o.validate();
+  problems.insert(problems.end(), invalid.begin(), invalid.end());
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
   uni_nav::McapReplayNode node(nh, pnh, o);
   if (!node.open()) return 1;

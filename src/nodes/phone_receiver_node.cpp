@@ -23,6 +23,8 @@
 #include <thread>
 #include <vector>
 
+#include "uni_nav/node_options.h"
+#include "uni_nav/percentile.h"
 #include "uni_nav/phone/camera_model.h"
 #include "uni_nav/phone/jpeg.h"
 #include "uni_nav/phone/latest_frame.h"
@@ -39,35 +41,7 @@ int64_t monoNs() {
   return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - (p > 0 ? 1 : 0));
-  return v[i];
-}
-
 }  // namespace
-
-struct ReceiverOptions {
-  std::string source = "phone";  ///< phone | opencv
-  std::string url;               ///< opencv: http://.../video.mjpg, rtsp://..., /dev/video0
-  std::string bind_address = "0.0.0.0";
-  int port = 5600;
-  std::string key_file;
-  int max_frame_bytes = static_cast<int>(phone::kDefaultMaxPayload);
-  int decode_scale = 1;
-  std::string frame_id = "camera_optical";
-  std::string calibration_file;
-  double stale_timeout = 0.5;
-  double stale_rate = 10.0;
-  double handshake_timeout = 3.0;
-  double idle_timeout = 3.0;
-  double ping_interval = 0.25;
-  double takeover_silence = 1.0;
-  double open_timeout = 5.0;  ///< opencv: open / read timeouts
-  double reconnect_max = 5.0;
-  int jpeg_quality = 90;  ///< opencv: compressed topic of decoded sources
-};
 
 // One frame handed from the source thread to the publisher thread (latest only).
 struct Item {
@@ -439,52 +413,14 @@ int main(int argc, char** argv) {
   ros::NodeHandle nh, pnh("~");
   uni_nav::ReceiverOptions o;
   uni_nav::ParamReader params(pnh);
-  params.get("source", o.source);
-  params.get("url", o.url);
-  params.get("bind_address", o.bind_address);
-  params.get("port", o.port);
-  params.get("key_file", o.key_file);
-  params.get("max_frame_bytes", o.max_frame_bytes);
-  params.get("decode_scale", o.decode_scale);
-  params.get("frame_id", o.frame_id);
-  params.get("calibration_file", o.calibration_file);
-  params.get("stale_timeout", o.stale_timeout);
-  params.get("stale_rate", o.stale_rate);
-  params.get("handshake_timeout", o.handshake_timeout);
-  params.get("idle_timeout", o.idle_timeout);
-  params.get("ping_interval", o.ping_interval);
-  params.get("takeover_silence", o.takeover_silence);
-  params.get("open_timeout", o.open_timeout);
-  params.get("reconnect_max", o.reconnect_max);
-  params.get("jpeg_quality", o.jpeg_quality);
+  params.read(o);
   params.allow("diagnostic_period");
   auto problems = params.problems();
-  auto positive = [&problems](const char* name, double v) {
-    if (!(v > 0.0) || !std::isfinite(v)) problems.push_back(std::string("~") + name + " must be > 0");
-  };
-  if (o.source != "phone" && o.source != "opencv") problems.push_back("~source must be 'phone' or 'opencv'");
-  if (o.source == "opencv" && o.url.empty())
-    problems.push_back("~url must be set for ~source opencv (http://host/video.mjpg, rtsp://..., /dev/video0)");
-  if (o.port < 0 || o.port > 65535) problems.push_back("~port must be in [0, 65535]");
-  if (o.decode_scale != 1 && o.decode_scale != 2 && o.decode_scale != 4 && o.decode_scale != 8)
-    problems.push_back("~decode_scale must be 1, 2, 4 or 8");
-  if (o.max_frame_bytes < 1024) problems.push_back("~max_frame_bytes must be >= 1024");
-  if (o.frame_id.empty()) problems.push_back("~frame_id must not be empty");
-  if (o.jpeg_quality < 1 || o.jpeg_quality > 100) problems.push_back("~jpeg_quality must be in [1, 100]");
-  positive("stale_timeout", o.stale_timeout);
-  positive("stale_rate", o.stale_rate);
-  positive("handshake_timeout", o.handshake_timeout);
-  positive("idle_timeout", o.idle_timeout);
-  positive("ping_interval", o.ping_interval);
-  positive("takeover_silence", o.takeover_silence);
-  positive("open_timeout", o.open_timeout);
-  positive("reconnect_max", o.reconnect_max);
+  const auto invalid = o.validate();
+  problems.insert(problems.end(), invalid.begin(), invalid.end());
   std::vector<uint8_t> key;
   if (o.source == "phone") {
-    if (o.key_file.empty()) {
-      problems.push_back("~key_file must name the pre-shared key (e.g. `openssl rand -hex 32 > phone.key`): frames "
-                         "are accepted only from a phone that holds it");
-    } else {
+    if (!o.key_file.empty()) {
       bool readable = false;
       const uni_nav::phone::Status s = uni_nav::phone::loadKeyFile(o.key_file, &key, &readable);
       if (!s) problems.push_back("~key_file: " + s.describe());

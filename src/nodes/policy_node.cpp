@@ -36,6 +36,8 @@
 #include "uni_nav/SetGoal.h"
 #include "uni_nav/SetMode.h"
 #include "uni_nav/Waypoints.h"
+#include "uni_nav/percentile.h"
+#include "uni_nav/policy/node_options.h"
 #include "uni_nav/policy/policy.h"
 #include "uni_nav/policy/topomap_io.h"
 #include "uni_nav/ros/image_conversion.h"
@@ -45,12 +47,6 @@ namespace uni_nav {
 
 namespace {
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
-}
-
 cv::Mat toRgb(const sensor_msgs::CompressedImage& msg, std::string* why) {
   return compressedToRgb(msg.data.data(), msg.data.size(), msg.format, why);
 }
@@ -58,26 +54,9 @@ cv::Mat toRgb(const sensor_msgs::Image& msg, std::string* why) { return rosImage
 
 }  // namespace
 
-struct NodeOptions {
-  std::string model_file;
-  std::string image_transport = "compressed";  ///< compressed | raw
-  std::string base_frame = "base_link";
-  std::string camera_frame;  ///< "" = the image header's frame_id
-  double rate = 4.0;
-  std::string device = "cpu";
-  int intra_op_threads = 1;
-  int batch_workers = 2;
-  std::string optimize = "auto";
-  std::string mode = "navigate";
-  std::string goal_image;
-  std::string topomap_dir;
-  int goal_node = -1;
-  int start_node = 0;
-};
-
 class PolicyNode {
  public:
-  PolicyNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const NodeOptions& o, std::unique_ptr<policy::Policy> p)
+  PolicyNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const PolicyNodeOptions& o, std::unique_ptr<policy::Policy> p)
       : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_),
         camera_rate_(policy_->options().context.mode == policy::ContextMode::kCameraRate) {
     const auto& info = policy_->info();
@@ -510,7 +489,7 @@ class PolicyNode {
     stat.add("reached goal", last_.reached_goal);
   }
 
-  NodeOptions o_;
+  PolicyNodeOptions o_;
   std::unique_ptr<policy::Policy> policy_;
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
@@ -550,69 +529,15 @@ class PolicyNode {
 int main(int argc, char** argv) {
   ros::init(argc, argv, "policy_node");
   ros::NodeHandle nh, pnh("~");
-  uni_nav::NodeOptions o;
-  uni_nav::policy::PolicyOptions po;
-  std::string context_mode = "timestamp", scaling = "spacing";
-  double seed = 0;
+  uni_nav::PolicyNodeOptions o;
   uni_nav::ParamReader params(pnh);
-  params.get("model_file", o.model_file);
-  params.get("image_transport", o.image_transport);
-  params.get("base_frame", o.base_frame);
-  params.get("camera_frame", o.camera_frame);
-  params.get("rate", o.rate);
-  params.get("device", o.device);
-  params.get("intra_op_threads", o.intra_op_threads);
-  params.get("batch_workers", o.batch_workers);
-  params.get("optimize", o.optimize);
-  params.get("mode", o.mode);
-  params.get("goal_image", o.goal_image);
-  params.get("topomap_dir", o.topomap_dir);
-  params.get("goal_node", o.goal_node);
-  params.get("start_node", o.start_node);
-  params.get("context_mode", context_mode);
-  params.get("context_spacing", po.context.spacing);
-  params.get("context_tolerance", po.context.tolerance);
-  params.get("center_crop", po.center_crop);
-  params.get("waypoint_index", po.waypoint_index);
-  params.get("waypoint_scaling", scaling);
-  params.get("waypoint_spacing", po.waypoint_spacing);
-  params.get("max_v", po.max_v);
-  params.get("frame_rate", po.frame_rate);
-  params.get("close_threshold", po.close_threshold);
-  params.get("radius", po.topomap.radius);
-  params.get("switch_margin", po.topomap.switch_margin);
-  params.get("confirm_steps", po.topomap.confirm_steps);
-  params.get("max_backward_jump", po.topomap.max_backward_jump);
-  params.get("num_samples", po.num_samples);
-  params.get("seed", seed);
-  params.get("stale_timeout", po.stale_timeout);
+  params.read(o);
   params.allow("diagnostic_period");
   auto problems = params.problems();
-  po.topomap.close_threshold = po.close_threshold;
-  po.seed = static_cast<uint64_t>(seed);
-  if (o.model_file.empty()) problems.push_back("~model_file is required (a TorchScript file from export_policy.py)");
-  if (o.image_transport != "compressed" && o.image_transport != "raw")
-    problems.push_back("~image_transport must be \"compressed\" or \"raw\" (got \"" + o.image_transport + "\")");
-  if (o.base_frame.empty()) problems.push_back("~base_frame must not be empty");
-  if (!(o.rate > 0.0 && o.rate <= 100.0)) problems.push_back("~rate must be in (0, 100] Hz");
-  if (o.intra_op_threads < 1 || o.intra_op_threads > 64) problems.push_back("~intra_op_threads must be in [1, 64]");
-  if (o.batch_workers < 1 || o.batch_workers > 64) problems.push_back("~batch_workers must be in [1, 64]");
-  uni_nav::policy::Optimize optimize_mode;
-  if (!uni_nav::policy::parseOptimize(o.optimize, &optimize_mode))
-    problems.push_back("~optimize must be \"auto\", \"on\" or \"off\" (got \"" + o.optimize + "\")");
-  if (!uni_nav::policy::parseContextMode(context_mode, &po.context.mode))
-    problems.push_back("~context_mode must be \"timestamp\" or \"camera_rate\" (got \"" + context_mode + "\")");
-  if (!uni_nav::policy::parseWaypointScaling(scaling, &po.scaling))
-    problems.push_back("~waypoint_scaling must be \"spacing\" or \"max_v_over_rate\" (got \"" + scaling + "\")");
-  uni_nav::policy::PolicyMode mode;
-  if (!uni_nav::policy::parsePolicyMode(o.mode, &mode))
-    problems.push_back("~mode must be \"navigate\" or \"explore\" (got \"" + o.mode + "\")");
-  if (!o.goal_image.empty() && !o.topomap_dir.empty())
-    problems.push_back("~goal_image and ~topomap_dir are exclusive");
-  if (seed < 0) problems.push_back("~seed must be >= 0");
-  const auto invalid = po.validate();
+  const auto invalid = o.validate();
   problems.insert(problems.end(), invalid.begin(), invalid.end());
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
+  const uni_nav::policy::PolicyOptions po = o.policyOptions();
 
   std::unique_ptr<uni_nav::policy::Policy> policy;
   try {

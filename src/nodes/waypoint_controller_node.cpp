@@ -14,6 +14,7 @@
 #include "uni_nav/ControllerState.h"
 #include "uni_nav/Waypoints.h"
 #include "uni_nav/command_summary.h"
+#include "uni_nav/node_options.h"
 #include "uni_nav/ros/params.h"
 #include "uni_nav/ros/safe_spin.h"
 #include "uni_nav/waypoint_controller.h"
@@ -193,37 +194,16 @@ class WaypointControllerNode {
 int main(int argc, char** argv) {
   ros::init(argc, argv, "waypoint_controller", ros::init_options::NoSigintHandler);
   ros::NodeHandle nh, pnh("~");
-  uni_nav::WaypointControllerOptions o;
-  std::string mode = "geometric", base_frame = "base_link";
-  bool stamped = false;
+  uni_nav::WaypointControllerNodeOptions o;
   uni_nav::ParamReader params(pnh);
-  params.get("rate", o.rate);
-  params.get("mode", mode);
-  params.get("waypoint_period", o.waypoint_period);
-  params.get("max_linear_speed", o.max_linear_speed);
-  params.get("actuation_threshold", o.actuation_threshold);
-  params.get("max_angular_speed", o.max_angular_speed);
-  params.get("rotate_in_place_threshold", o.rotate_in_place_threshold);
-  params.get("rotate_gain", o.rotate_gain);
-  params.get("max_linear_accel", o.max_linear_accel);
-  params.get("max_linear_decel", o.max_linear_decel);
-  params.get("max_angular_accel", o.max_angular_accel);
-  params.get("max_angular_decel", o.max_angular_decel);
-  params.get("allow_reverse", o.allow_reverse);
-  params.get("waypoint_timeout", o.waypoint_timeout);
-  params.get("reference_dt", o.reference_dt);
-  params.get("base_frame", base_frame);
-  params.get("stamped", stamped);
+  params.read(o);
   params.allow("diagnostic_period");
   auto problems = params.problems();
-  if (!uni_nav::parseControllerMode(mode, &o.mode))
-    problems.push_back("~mode must be \"geometric\" or \"reference\" (got \"" + mode + "\")");
-  if (base_frame.empty()) problems.push_back("~base_frame must not be empty");
   const auto invalid = o.validate();
   problems.insert(problems.end(), invalid.begin(), invalid.end());
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
 
-  uni_nav::WaypointControllerNode node(nh, pnh, o, base_frame, stamped);
+  uni_nav::WaypointControllerNode node(nh, pnh, o.controllerOptions(), o.base_frame, o.stamped);
   uni_nav::spinWithSafeShutdown([&node] { node.publishZero(); });
   return 0;
 }

@@ -13,9 +13,12 @@
 #include <string>
 #include <vector>
 
+#include "uni_nav/percentile.h"
 #include "uni_nav/policy/policy.h"
 
 namespace {
+
+using uni_nav::percentile;
 
 void usage() {
   std::cout <<
@@ -38,11 +41,6 @@ decodes (GNM/ViNT) or runs the 10-step DDPM with 8 samples (NoMaD).
   --optimize M     auto|on|off: freeze + torch.jit.optimize_for_inference at load (default auto: GNM, ViNT)
   --json           print one JSON line {"median_ms":..,"p90_ms":..,...} as the last line
 )";
-}
-
-double percentile(std::vector<double> v, double p) {
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
 }
 
 cv::Mat randomFrame(std::mt19937& rng, int w, int h) {

@@ -126,9 +126,12 @@ class ReplayRecordingTest(unittest.TestCase):
         self.assertEqual(len(audio.data), 2 * 1600, "100 ms of 16 kHz mono s16")
         shown = rviz_topics(rospy.get_param("~rviz_config"))
         self.assertGreaterEqual(len(shown), 3, "rviz config shows the images and the trajectory")
+        # Never hand `got` (thousands of messages, 2.7 MB images among them) to an assertion: a failing assertIn
+        # formats its container's repr, which took longer than rostest's timeout and hid the message.
+        received = {topic for topic, msgs in got.items() if msgs}
         for t in shown:
-            self.assertIn(t, got, "rviz displays %s, which the replay does not publish" % t)
-            self.assertTrue(got[t], "rviz displays %s: nothing arrived" % t)
+            self.assertTrue(t in received, "rviz displays %s, which the replay does not publish (received: %s)" % (
+                t, ", ".join(sorted(received))))
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace uni_nav {
 namespace {
 
@@ -10,7 +12,10 @@ TEST(Percentile, InterpolatesLikeNumpy) {
   EXPECT_DOUBLE_EQ(percentile({4, 1, 3, 2}, 0.5), 2.5);
   EXPECT_NEAR(percentile({4, 1, 3, 2}, 0.99), 3.97, 1e-12);
   EXPECT_DOUBLE_EQ(percentile({7}, 0.99), 7.0);
-  EXPECT_DOUBLE_EQ(percentile({}, 0.5), 0.0);
+  EXPECT_TRUE(std::isnan(percentile({}, 0.5)));  // no data is not 0 ms
+  EXPECT_DOUBLE_EQ(percentile({3, 1, 2}, 0.0), 1.0);
+  EXPECT_DOUBLE_EQ(percentile({3, 1, 2}, 1.0), 3.0);
+  EXPECT_DOUBLE_EQ(percentile({1, 2, 3, 4, 5, 6, 7, 8, 9, 10}, 0.9), 9.1);  // numpy: 9.1 (nearest rank would give 9)
   const Percentiles p = percentiles({5, 1, 9});
   EXPECT_EQ(p.n, 3u);
   EXPECT_DOUBLE_EQ(p.p50, 5.0);

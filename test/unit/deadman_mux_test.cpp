@@ -413,5 +413,63 @@ TEST(DeadmanMux, ReportsAges) {
   EXPECT_NEAR(out.policy_age, 0.1, 1e-9);
 }
 
+// The node sends a zero from the Joy callback when onJoy says a source was disarmed: a release must say so, and only
+// an actual disarm (not a press, not a release while nothing was armed).
+TEST(DeadmanMux, OnJoyReportsTheDisarmsThatNeedAZeroAtOnce) {
+  MuxSim sim;
+  sim.step(false);
+  for (int i = 0; i < 5; ++i) sim.step(true);
+  ASSERT_TRUE(sim.mux.armed());
+  sim.t += kDt;
+  EXPECT_FALSE(sim.mux.onJoy(sim.t, makeJoy(true)));   // still held
+  EXPECT_TRUE(sim.mux.onJoy(sim.t + 0.01, makeJoy(false)));  // released
+  EXPECT_FALSE(sim.mux.armed());
+  EXPECT_TRUE(sim.mux.update(sim.t + 0.02).cmd.isZero());  // and the next cycle is zero too
+  EXPECT_FALSE(sim.mux.onJoy(sim.t + 0.03, makeJoy(false)));  // nothing armed: nothing to report
+  EXPECT_FALSE(sim.mux.onJoy(sim.t + 0.04, makeJoy(true)));   // a press is not a disarm
+  // The stick pre-empting the policy, and teleop's own release.
+  sim.t += 0.05;
+  for (int i = 0; i < 3; ++i) sim.step(false);
+  for (int i = 0; i < 3; ++i) sim.step(true);
+  ASSERT_TRUE(sim.mux.armed());
+  EXPECT_TRUE(sim.mux.onJoy(sim.t + 0.01, makeJoy(true, false, 0.8f)));
+  MuxSim teleop;
+  teleop.step(false);
+  for (int i = 0; i < 3; ++i) teleop.step(false, true, true, {}, 0.0f, true);  // pressed with the stick neutral
+  EXPECT_EQ(teleop.step(false, true, true, {}, 0.5f, true).source, MuxSource::kTeleop);
+  EXPECT_TRUE(teleop.mux.onJoy(teleop.t + 0.01, makeJoy(false, false, 0.5f)));
+}
+
+TEST(DeadmanMux, JoystickLostDisarmsAtOnceAndNeedsAFreshPress) {
+  MuxSim sim;
+  sim.step(false);
+  for (int i = 0; i < 5; ++i) sim.step(true);
+  ASSERT_TRUE(sim.mux.armed());
+  EXPECT_TRUE(sim.mux.onJoyLost(sim.t + 0.01, "end of stream"));
+  EXPECT_FALSE(sim.mux.armed());
+  auto out = sim.mux.update(sim.t + 0.02);
+  EXPECT_TRUE(out.cmd.isZero());
+  EXPECT_NE(out.reason.find("joystick lost: end of stream"), std::string::npos) << out.reason;
+  EXPECT_FALSE(out.enable_held);
+  EXPECT_FALSE(sim.mux.onJoyLost(sim.t + 0.03, "end of stream"));  // nothing armed any more
+  // Back with the button still held: no arming until released and pressed anew.
+  sim.t += 0.05;
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(sim.step(true).cmd.isZero());
+  sim.step(false);
+  bool moved = false;
+  for (int i = 0; i < 5; ++i) moved = moved || !sim.step(true).cmd.isZero();
+  EXPECT_TRUE(moved);
+}
+
+TEST(DeadmanMux, NonFinitePolicyReportsTheDisarm) {
+  MuxSim sim;
+  sim.step(false);
+  for (int i = 0; i < 5; ++i) sim.step(true);
+  ASSERT_TRUE(sim.mux.armed());
+  EXPECT_FALSE(sim.mux.onPolicy(sim.t, {0.2, 0.0}));
+  EXPECT_TRUE(sim.mux.onPolicy(sim.t + 0.01, {std::numeric_limits<double>::quiet_NaN(), 0.0}));
+  EXPECT_FALSE(sim.mux.onPolicy(sim.t + 0.02, {std::numeric_limits<double>::quiet_NaN(), 0.0}));
+}
+
 }  // namespace
 }  // namespace uni_nav

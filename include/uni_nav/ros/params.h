@@ -19,6 +19,12 @@ class ParamReader {
   void get(const std::string& name, bool& value);
   void get(const std::string& name, std::string& value);
   void get(const std::string& name, std::vector<std::string>& value);  ///< a list of strings
+  /// Reads every parameter of a node's options struct: the names and fields of its visitParams()
+  /// (uni_nav/node_options.h), the one list of the node's parameters.
+  template <class Options>
+  void read(Options& options) {
+    options.visitParams([this](const char* name, auto& field) { get(name, field); });
+  }
   /// Marks ~name as known without reading it (read elsewhere, e.g. by diagnostic_updater).
   void allow(const std::string& name) { known_.insert(name); }
 
