@@ -91,7 +91,7 @@ catkin_package(
   LIBRARIES uni_nav_core uni_nav_ros_base uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros
             uni_nav_policy_core uni_nav_policy uni_nav_topomap
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs visualization_msgs
-                 message_runtime
+                 topic_tools message_runtime
   DEPENDS EIGEN3)
 
 # --- The motion-safety chain: the ROS-free core (uni_nav_core), the chair's nodes and their tests. ----------------
@@ -117,7 +117,7 @@ target_include_directories(uni_nav_synth PUBLIC include ${EIGEN3_INCLUDE_DIRS} $
 target_link_libraries(uni_nav_synth PUBLIC uni_nav_mcap ${OpenCV_LIBS})
 set_target_properties(uni_nav_synth PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(uni_synth src/tools/uni_synth.cpp)
-target_link_libraries(uni_synth uni_nav_synth)
+target_link_libraries(uni_synth uni_nav_synth uni_nav_core)
 install(TARGETS uni_synth RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sample recording (60 s, seed 1, with audio and pedestrians), made at build time: the default of
@@ -144,7 +144,7 @@ target_include_directories(uni_nav_phone PUBLIC include)
 target_link_libraries(uni_nav_phone PUBLIC Threads::Threads PRIVATE OpenSSL::Crypto JPEG::JPEG yaml-cpp)
 set_target_properties(uni_nav_phone PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(uni_phone_sim src/tools/uni_phone_sim.cpp)
-target_link_libraries(uni_phone_sim uni_nav_phone uni_nav_recording)
+target_link_libraries(uni_phone_sim uni_nav_phone uni_nav_recording uni_nav_core)
 install(TARGETS uni_phone_sim RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # Navigation policies (GNM / ViNT / NoMaD): torch-free preprocessing, DDPM, context and topological-map logic
@@ -159,7 +159,8 @@ set_target_properties(uni_nav_policy PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(uni_policy_bench src/tools/uni_policy_bench.cpp)
 target_link_libraries(uni_policy_bench uni_nav_policy uni_nav_core)
 catkin_install_python(PROGRAMS scripts/export_policy.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(FILES scripts/policy_models.py scripts/uni_nav_params.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES scripts/policy_models.py scripts/uni_nav_params.py scripts/uni_nav_stats.py
+        DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Random-initialised models of the three real architectures (export_policy.py --random-init), made at build time for
 # the demo and the tests: devel/share/uni_nav/models/{gnm,vint,nomad}_random.pt. Never committed.
 option(UNI_NAV_RANDOM_MODELS "export random-initialised GNM/ViNT/NoMaD models at build time (about a minute)" ON)
@@ -389,12 +390,26 @@ if(CATKIN_ENABLE_TESTING)
                 waypoint_controller_node deadman_mux_node sim_chair_node random_models sample_recording sample_topomap)
     set_tests_properties(_ctest_uni_nav_rostest_test_rostest_full_chain.test PROPERTIES PROCESSORS 2
                          ENVIRONMENT "UNI_NAV_MODELS=${UNI_NAV_MODELS_DIR};UNI_NAV_SAMPLE_TOPOMAP=${UNI_NAV_SAMPLE_TOPOMAP}")
+    # wheelchair.launch split across the two computers, run on one (two roslaunch processes in two namespaces, one
+    # master): killing the laptop half at once zeros the chair within the policy timeout. Alone (PROCESSORS 2).
+    add_test(NAME wheelchair_split COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
+             ${PROJECT_SOURCE_DIR}/test/check_wheelchair_split.py ${UNI_NAV_MODELS_DIR} ${UNI_NAV_SAMPLE_TOPOMAP}
+             ${UNI_NAV_SAMPLE} ${PROJECT_SOURCE_DIR}/test/data/phone_test.key)
+    set_tests_properties(wheelchair_split PROPERTIES PROCESSORS 2 TIMEOUT 420)
     # inspect_recording.launch with a policy: the rviz config's policy displays get data.
     add_rostest(test/rostest/inspect_policy.test DEPENDENCIES policy_node mcap_replay_node random_models
                 sample_recording sample_topomap)
     set_tests_properties(_ctest_uni_nav_rostest_test_rostest_inspect_policy.test PROPERTIES PROCESSORS 2
                          ENVIRONMENT "UNI_NAV_MODELS=${UNI_NAV_MODELS_DIR};UNI_NAV_SAMPLE_TOPOMAP=${UNI_NAV_SAMPLE_TOPOMAP}")
   endif()
+  # The Python tools' percentile is the C++ one (linear interpolation, numpy's default).
+  add_test(NAME percentile_python COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_percentile.py
+           ${PROJECT_SOURCE_DIR})
+  # Packaging: package.xml declares what setup.sh installs; `make install` into a prefix works from there alone.
+  add_test(NAME package_xml COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_package_xml.py
+           ${PROJECT_SOURCE_DIR})
+  add_test(NAME install_space COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_install.py ${CMAKE_BINARY_DIR})
+  set_tests_properties(install_space PROPERTIES TIMEOUT 600)
 endif()
 # Last: `rosrun uni_nav NAME` finds one executable per name (after every catkin_install_python and executable).
 include(cmake/rosrun.cmake)

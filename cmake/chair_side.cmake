@@ -32,5 +32,8 @@ if(CATKIN_ENABLE_TESTING)
   # library), and the configure step found none of them.
   add_test(NAME chair_side_links COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_chair_side.py
            ${CMAKE_BINARY_DIR} ${CATKIN_DEVEL_PREFIX})
+  # The chair-side install works from the install space alone (its nodes, launch and config files).
+  add_test(NAME install_space COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_install.py ${CMAKE_BINARY_DIR}
+           chair)
 endif()
 include(${CMAKE_CURRENT_LIST_DIR}/rosrun.cmake)

@@ -11,8 +11,8 @@
 # scripts/X` works too), and the staging copies lose theirs here (install(PROGRAMS) gives the installed file 0755
 # whatever the staging copy's mode). The devel relay devel/lib/uni_nav/NAME is then the only match (found three times as
 # the same path, which rosrun's `uniq` folds); test/check_rosrun.py checks every name with rosrun itself.
-# Nothing else executable may be called NAME below the source folder: scratch builds or install prefixes go below
-# <package>/build/ (which rosrun skips) or outside the folder.
+# Nothing else executable may be called NAME below the source folder: other build folders (e.g. the chair-side
+# build) go outside it, install prefixes outside it or below <package>/build/ (which rosrun skips entirely).
 file(GLOB UNI_NAV_DEVEL_PROGRAMS LIST_DIRECTORIES false "${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}/*")
 foreach(relay ${UNI_NAV_DEVEL_PROGRAMS})
   get_filename_component(name "${relay}" NAME)

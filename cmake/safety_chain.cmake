@@ -1,6 +1,7 @@
 # The motion-safety chain (include()d from CMakeLists.txt and cmake/chair_side.cmake, after catkin_package()):
 #   uni_nav_core      ROS-free core: deadman mux, waypoint controller, joystick decoding and device reader, chair
-#                     simulator, stop inputs, command summaries, chain latency, percentile, the nodes' options structs
+#                     simulator, stop inputs, command summaries, chain latency, percentile, the nodes' options structs,
+#                     the tools' command-line parser (cli.h)
 #   uni_nav_ros_base  the ROS helpers every node uses: ParamReader (params.h), spinWithSafeShutdown (safe_spin.h)
 #   nodes             joystick_node, deadman_mux_node, waypoint_controller_node, chair_monitor_node, sim_chair_node
 #   tests             their unit tests, config_defaults_test, and every rostest of test/rostest/ except those of the
@@ -21,7 +22,8 @@ add_library(uni_nav_core
   ${UNI_NAV_SAFETY_ROOT}/src/core/chain_latency.cpp
   ${UNI_NAV_SAFETY_ROOT}/src/core/percentile.cpp
   ${UNI_NAV_SAFETY_ROOT}/src/core/stop_inputs.cpp
-  ${UNI_NAV_SAFETY_ROOT}/src/core/node_options.cpp)
+  ${UNI_NAV_SAFETY_ROOT}/src/core/node_options.cpp
+  ${UNI_NAV_SAFETY_ROOT}/src/core/cli.cpp)
 target_include_directories(uni_nav_core PUBLIC ${UNI_NAV_SAFETY_ROOT}/include ${EIGEN3_INCLUDE_DIRS})
 target_link_libraries(uni_nav_core PUBLIC Threads::Threads)
 
@@ -50,7 +52,7 @@ install(TARGETS uni_nav_core uni_nav_ros_base
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   foreach(t velocity deadman_mux deadman_mux_property waypoint_controller joystick command_summary chair_simulator
-            chain_latency stop_inputs)
+            chain_latency stop_inputs cli)
     catkin_add_gtest(${t}_test ${UNI_NAV_SAFETY_ROOT}/test/unit/${t}_test.cpp)
     target_link_libraries(${t}_test uni_nav_core gtest_main)
   endforeach()

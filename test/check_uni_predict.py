@@ -127,19 +127,22 @@ def main():
         check(all(abs(float(r["capture_stamp"]) * 10 - round(float(r["capture_stamp"]) * 10)) < 1e-4
                   for r in produced), "bag: stamps are not the frames' header stamps")
 
-    # Errors: exit 2, a clear reason, no outputs under the final names.
-    for args, expect in [
-            ([recording, "--model", "/nonexistent.pt", "--explore", "--out", os.path.join(work, "e1")], "cannot open"),
+    # Errors: exit 2 (input) or 64 (usage), a clear reason, no outputs under the final names.
+    for args, expect, code in [
+            ([recording, "--model", "/nonexistent.pt", "--explore", "--out", os.path.join(work, "e1")], "cannot open",
+             2),
             (["/nonexistent.mcap", "--model", os.path.join(models, "nomad_random.pt"), "--explore",
-              "--out", os.path.join(work, "e2")], "nonexistent"),
+              "--out", os.path.join(work, "e2")], "nonexistent", 2),
             ([bag_path, "--model", os.path.join(models, "gnm_random.pt"), "--goal-image", goal, "--image-topic",
-              "/nope", "--out", os.path.join(work, "e3")], "/nope"),
+              "/nope", "--out", os.path.join(work, "e3")], "/nope", 2),
             ([recording, "--model", os.path.join(models, "vint_random.pt"), "--explore",
-              "--out", os.path.join(work, "e4")], "NoMaD"),
+              "--out", os.path.join(work, "e4")], "NoMaD", 2),
             ([recording, "--model", os.path.join(models, "vint_random.pt"), "--out", os.path.join(work, "e5")],
-             "exactly one")]:
+             "exactly one", 64),
+            ([recording, "--model", os.path.join(models, "vint_random.pt"), "--explore", "--rate", "fast",
+              "--out", os.path.join(work, "e6")], "--rate needs a number", 64)]:
         rc, out = run([tool] + args)
-        check(rc == 2, "%s: exit %d (expected 2)\n%s" % (args, rc, out))
+        check(rc == code, "%s: exit %d (expected %d)\n%s" % (args, rc, code, out))
         check(expect in out, "%s: message lacks '%s':\n%s" % (args, expect, out))
         base = args[args.index("--out") + 1]
         check(not os.path.exists(base + ".csv") and not os.path.exists(base + ".bag"), "%s: outputs left" % args)

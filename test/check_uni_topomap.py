@@ -635,7 +635,7 @@ def errors(bag):
                  [bag, "--spacing-s", "1"], [bag, "--spacing-s", "0", "--out", out],
                  [bag, "--spacing-s", "x", "--out", out], [bag, "--spacing-s", "1", "--out", out, "--bogus"],
                  ["--spacing-s", "1", "--out", out]):
-        p = run(args, expect=2)
+        p = run(args, expect=64)
         check("--help" in p.stderr, "usage error %s: %s" % (args, p.stderr))
     p = run(["--help"])
     check("--spacing-m" in p.stdout and "--include-last" in p.stdout, "--help")

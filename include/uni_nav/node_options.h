@@ -51,7 +51,7 @@ struct JoystickNodeOptions {
 /// deadman_mux_node: config/deadman_mux.yaml. The deprecated ~inhibit_topic is read by the node itself (not here):
 /// it is added to inhibit_topics with a warning.
 struct DeadmanMuxNodeOptions {
-  DeadmanMuxOptions mux;  ///< use_inhibit is set from inhibit_topics (stopTopics())
+  DeadmanMuxOptions mux;                    ///< use_inhibit is set from inhibit_topics (stopTopics())
   bool policy_stamped = false;              ///< cmd_vel_policy is geometry_msgs/TwistStamped
   std::vector<std::string> inhibit_topics;  ///< stop inputs (std_msgs/Bool); empty: none
   /// Publishers (node names, relative ones resolved in the mux's namespace) whose Joy is accepted; empty: any. ROS 1
@@ -177,9 +177,9 @@ struct SimChairNodeOptions {
 /// mcap_replay_node (no config file: set per launch).
 struct ReplayOptions {
   std::string file;
-  double rate = 1.0;       ///< playback speed factor, > 0
-  double start = 0.0;      ///< s from the first message
-  double duration = 0.0;   ///< s; 0 = to the end
+  double rate = 1.0;      ///< playback speed factor, > 0
+  double start = 0.0;     ///< s from the first message
+  double duration = 0.0;  ///< s; 0 = to the end
   bool loop = false;
   bool publish_clock = true;
   double clock_rate = 100.0;  ///< Hz of /clock while waiting between messages

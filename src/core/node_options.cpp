@@ -139,8 +139,9 @@ std::vector<std::string> ReceiverOptions::validate() const {
   positive_s("open_timeout", open_timeout);
   positive_s("reconnect_max", reconnect_max);
   if (source == "phone" && key_file.empty())
-    p.push_back("~key_file must name the pre-shared key (e.g. `openssl rand -hex 32 > phone.key`): frames are "
-                "accepted only from a phone that holds it");
+    p.push_back(
+        "~key_file must name the pre-shared key (e.g. `openssl rand -hex 32 > phone.key`): frames are "
+        "accepted only from a phone that holds it");
   return p;
 }
 

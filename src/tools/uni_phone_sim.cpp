@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "uni_nav/cli.h"
 #include "uni_nav/phone/camera_model.h"
 #include "uni_nav/phone/client.h"
 #include "uni_nav/phone/jpeg.h"
@@ -25,8 +26,6 @@ namespace {
 
 namespace phone = uni_nav::phone;
 namespace recording = uni_nav::recording;
-
-constexpr int kExitOk = 0, kExitFailure = 1, kExitUsage = 64;
 
 const char* kUsage = R"(uni_phone_sim: stream an MCAP recording's RGB frames to phone_receiver_node as the phone would
 
@@ -68,68 +67,33 @@ int64_t monoNs() {
   return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
-bool parseDouble(const std::string& s, double* out) {
-  char* end = nullptr;
-  *out = std::strtod(s.c_str(), &end);
-  return end != s.c_str() && *end == '\0' && std::isfinite(*out);
-}
-
-int usage(const std::string& error) {
-  std::fprintf(stderr, "uni_phone_sim: %s\n(see uni_phone_sim --help)\n", error.c_str());
-  return kExitUsage;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
+  namespace cli = uni_nav::cli;
   std::string file, key_file, host = "127.0.0.1", profile_arg = "auto", client_id = "uni_phone_sim";
-  double port = 5600, rate = 1.0, start = 0.0, duration = 0.0, frames_limit = 0, offset_s = 1000.0, jitter_ms = 0.0;
-  double seed = 1;
+  int port = 5600;
+  int64_t frames_limit = 0, seed = 1;
+  double rate = 1.0, start = 0.0, duration = 0.0, offset_s = 1000.0, jitter_ms = 0.0;
   bool loop = false, intrinsics = true, quiet = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.rfind("__", 0) == 0) continue;  // ROS remapping arguments (started by roslaunch / rostest)
-    auto value = [&](double* out) {
-      if (i + 1 >= argc) return false;
-      return parseDouble(argv[++i], out);
-    };
-    auto text = [&](std::string* out) {
-      if (i + 1 >= argc) return false;
-      *out = argv[++i];
-      return true;
-    };
-    bool ok = true;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return kExitOk;
-    } else if (a == "--key-file") ok = text(&key_file);
-    else if (a == "--host") ok = text(&host);
-    else if (a == "--port") ok = value(&port) && port >= 1 && port <= 65535 && port == std::floor(port);
-    else if (a == "--rate") ok = value(&rate) && rate > 0;
-    else if (a == "--start") ok = value(&start) && start >= 0;
-    else if (a == "--duration") ok = value(&duration) && duration >= 0;
-    else if (a == "--frames") ok = value(&frames_limit) && frames_limit >= 0;
-    else if (a == "--clock-offset") ok = value(&offset_s);
-    else if (a == "--jitter-ms") ok = value(&jitter_ms) && jitter_ms >= 0;
-    else if (a == "--profile") ok = text(&profile_arg);
-    else if (a == "--client-id") ok = text(&client_id);
-    else if (a == "--seed") ok = value(&seed);
-    else if (a == "--loop") loop = true;
-    else if (a == "--no-intrinsics") intrinsics = false;
-    else if (a == "--quiet") quiet = true;
-    else if (a.rfind("--", 0) == 0) return usage("unknown option " + a);
-    else if (file.empty()) file = a;
-    else return usage("more than one recording given");
-    if (!ok) return usage("bad or missing value for " + a);
-  }
-  if (file.empty()) return usage("no recording given");
-  if (key_file.empty()) return usage("--key-file is required");
+  cli::Args args("uni_phone_sim", kUsage);
+  args.positional("RECORDING.mcap", &file).option("--key-file", &key_file).option("--host", &host);
+  args.option("--port", &port).option("--rate", &rate).option("--start", &start).option("--duration", &duration);
+  args.option("--frames", &frames_limit).option("--clock-offset", &offset_s).option("--jitter-ms", &jitter_ms);
+  args.option("--profile", &profile_arg).option("--client-id", &client_id).option("--seed", &seed);
+  args.flag("--loop", &loop).flag("--no-intrinsics", &intrinsics, false).flag("--quiet", &quiet);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (port < 1 || port > 65535) return args.usage("--port must be in [1, 65535]");
+  if (!(rate > 0)) return args.usage("--rate must be > 0");
+  if (start < 0 || duration < 0 || frames_limit < 0 || jitter_ms < 0)
+    return args.usage("--start, --duration, --frames and --jitter-ms must be >= 0");
+  if (key_file.empty()) return args.usage("--key-file is required");
   std::vector<uint8_t> key;
   {
     const phone::Status s = phone::loadKeyFile(key_file, &key);
     if (!s) {
       std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
-      return kExitFailure;
+      return cli::kFailure;
     }
   }
   recording::RecordingProfile profile = recording::defaultProfile();
@@ -137,7 +101,7 @@ int main(int argc, char** argv) {
     const auto s = recording::loadProfile(profile_arg, &profile);
     if (!s) {
       std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
-      return kExitFailure;
+      return cli::kFailure;
     }
   }
   recording::RecordingReader reader;
@@ -145,11 +109,11 @@ int main(int argc, char** argv) {
     const auto s = reader.open(file, profile);
     if (!s) {
       std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
-      return kExitFailure;
+      return cli::kFailure;
     }
     if (!reader.binding(recording::Stream::kRgb)) {
       std::fprintf(stderr, "uni_phone_sim: %s: no RGB stream in profile '%s'\n", file.c_str(), profile.name.c_str());
-      return kExitFailure;
+      return cli::kFailure;
     }
   }
   std::signal(SIGINT, onSignal);
@@ -207,7 +171,7 @@ int main(int argc, char** argv) {
     int64_t wall0 = 0;
     uint64_t log0 = 0;
     const auto s = reader.read(ro, [&](const recording::Sample& smp) {
-      if (g_stop || (frames_limit > 0 && sent >= frames_limit)) return false;
+      if (g_stop || (frames_limit > 0 && sent >= static_cast<uint64_t>(frames_limit))) return false;
       if (const auto* c = smp.calibration()) {
         calibration = *c;
         have_calibration = true;
@@ -270,10 +234,10 @@ int main(int argc, char** argv) {
       return true;
     });
     if (!s) std::fprintf(stderr, "uni_phone_sim: %s: %s\n", file.c_str(), s.describe().c_str());
-  } while (loop && !g_stop && !(frames_limit > 0 && sent >= frames_limit));
+  } while (loop && !g_stop && !(frames_limit > 0 && sent >= static_cast<uint64_t>(frames_limit)));
   if (client.connected()) client.close();
   std::fprintf(stderr, "uni_phone_sim: done: %" PRIu64 " frames sent, %" PRIu64 " skipped (not connected / overdue), %" PRIu64
                " reconnect attempts, %" PRIu64 " pings answered\n",
                sent, skipped, reconnects, client.pingsAnswered());
-  return kExitOk;
+  return cli::kOk;
 }

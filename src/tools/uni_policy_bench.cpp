@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "uni_nav/cli.h"
 #include "uni_nav/percentile.h"
 #include "uni_nav/policy/policy.h"
 
@@ -20,9 +21,8 @@ namespace {
 
 using uni_nav::percentile;
 
-void usage() {
-  std::cout <<
-      R"(usage: uni_policy_bench --model FILE.pt [--case single|topomap] [--steps N] [--warmup N] [--threads T] [--workers W]
+const char* kUsage =
+    R"(usage: uni_policy_bench --model FILE.pt [--case single|topomap] [--steps N] [--warmup N] [--threads T] [--workers W]
                         [--width W --height H] [--nodes N] [--seed S] [--optimize auto|on|off] [--json]
 
 Per-step latency of the C++ policy path: camera frames arrive 0.25 s apart (capture time), each step preprocesses
@@ -40,8 +40,8 @@ decodes (GNM/ViNT) or runs the 10-step DDPM with 8 samples (NoMaD).
                    every step scores the same 9-node window, as scripts/bench_policy_reference.py does)
   --optimize M     auto|on|off: freeze + torch.jit.optimize_for_inference at load (default auto: GNM, ViNT)
   --json           print one JSON line {"median_ms":..,"p90_ms":..,...} as the last line
+Exit status: 0 ok, 2 the model cannot be loaded, 64 usage.
 )";
-}
 
 cv::Mat randomFrame(std::mt19937& rng, int w, int h) {
   cv::Mat m(h, w, CV_8UC3);
@@ -60,40 +60,17 @@ int main(int argc, char** argv) {
   int steps = 40, warmup = 5, threads = 2, workers = 2, width = 160, height = 120, nodes = 9, seed = 1;
   bool json = false;
   std::string optimize = "auto";
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "uni_policy_bench: " << a << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      usage();
-      return 0;
-    } else if (a == "--model") model_file = next();
-    else if (a == "--case") which = next();
-    else if (a == "--steps") steps = std::atoi(next().c_str());
-    else if (a == "--warmup") warmup = std::atoi(next().c_str());
-    else if (a == "--threads") threads = std::atoi(next().c_str());
-    else if (a == "--workers") workers = std::atoi(next().c_str());
-    else if (a == "--width") width = std::atoi(next().c_str());
-    else if (a == "--height") height = std::atoi(next().c_str());
-    else if (a == "--nodes") nodes = std::atoi(next().c_str());
-    else if (a == "--seed") seed = std::atoi(next().c_str());
-    else if (a == "--json") json = true;
-    else if (a == "--optimize") optimize = next();
-    else {
-      std::cerr << "uni_policy_bench: unknown argument '" << a << "' (--help)\n";
-      return 2;
-    }
-  }
-  if (model_file.empty() || (which != "single" && which != "topomap") || steps <= 0 || warmup < 0 || width <= 0 ||
-      height <= 0 || nodes < 2) {
-    usage();
-    return 2;
-  }
+  namespace cli = uni_nav::cli;
+  cli::Args args("uni_policy_bench", kUsage);
+  args.option("--model", &model_file).option("--case", &which).option("--steps", &steps).option("--warmup", &warmup);
+  args.option("--threads", &threads).option("--workers", &workers).option("--width", &width);
+  args.option("--height", &height).option("--nodes", &nodes).option("--seed", &seed).option("--optimize", &optimize);
+  args.flag("--json", &json);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (model_file.empty()) return args.usage("--model is required");
+  if (which != "single" && which != "topomap") return args.usage("--case must be single or topomap");
+  if (steps <= 0 || warmup < 0 || width <= 0 || height <= 0 || nodes < 2)
+    return args.usage("--steps, --width, --height must be > 0, --warmup >= 0, --nodes >= 2");
   using namespace uni_nav::policy;
   std::unique_ptr<Policy> policy;
   try {
@@ -105,8 +82,7 @@ int main(int argc, char** argv) {
     po.stale_timeout = 1e9;  // frames are fed synthetically
     policy = std::make_unique<Policy>(PolicyModel::load(model_file, lo), po);
   } catch (const std::exception& e) {
-    std::cerr << "uni_policy_bench: " << e.what() << "\n";
-    return 2;
+    return args.fail(cli::kBadInput, e.what());
   }
   std::mt19937 rng(seed);
   if (which == "single") {

@@ -23,6 +23,8 @@
 #include <vector>
 
 #include "uni_nav/Waypoints.h"
+#include "uni_nav/cli.h"
+#include "uni_nav/percentile.h"
 #include "uni_nav/policy/policy.h"
 #include "uni_nav/policy/topomap_io.h"
 #include "uni_nav/recording/reader.h"
@@ -50,7 +52,7 @@ Steps run every 1/--rate s (default 4 Hz) of recorded time on the newest frame, 
                         (--camera-x, --camera-y) in it, looking along +x (defaults 0, 0)
   --reference-topomap   the reference's localisation rule without hysteresis
   --threads T           threads (default 2): T batch workers with one torch intra-op thread each
-Exit status: 0 done, 1 no prediction at all, 2 usage or input error.
+Exit status: 0 done, 1 no prediction at all or an output not written, 2 input error, 64 usage.
 )";
 
 struct Args {
@@ -58,64 +60,35 @@ struct Args {
   bool explore = false, center_crop = false, reference_topomap = false, quiet = false;
   double rate = 4.0, start = 0.0, end = 1e18, waypoint_spacing = 0.0, camera_x = 0.0, camera_y = 0.0;
   int goal_node = -1, start_node = 0, waypoint_index = 2, num_samples = 8, threads = 2;
-  long seed = 0;
+  int64_t seed = 0;
 };
 
-[[noreturn]] void fail(const std::string& what) {
+/// An input error (or, with kFailure, an output that cannot be written): the message, then exit.
+[[noreturn]] void fail(const std::string& what, int status = uni_nav::cli::kBadInput) {
   std::cerr << "uni_predict: " << what << "\n";
-  std::exit(2);
+  std::exit(status);
 }
 
 Args parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto v = [&]() -> std::string {
-      if (i + 1 >= argc) fail(k + " needs a value");
-      return argv[++i];
-    };
-    auto num = [&]() {
-      const std::string s = v();
-      char* end = nullptr;
-      const double d = std::strtod(s.c_str(), &end);
-      if (end == s.c_str() || *end) fail(k + ": '" + s + "' is not a number");
-      return d;
-    };
-    if (k == "-h" || k == "--help") {
-      std::cout << kUsage;
-      std::exit(0);
-    } else if (k == "--model") a.model = v();
-    else if (k == "--goal-image") a.goal_image = v();
-    else if (k == "--topomap") a.topomap = v();
-    else if (k == "--explore") a.explore = true;
-    else if (k == "--out") a.out = v();
-    else if (k == "--image-topic") a.image_topic = v();
-    else if (k == "--rate") a.rate = num();
-    else if (k == "--start") a.start = num();
-    else if (k == "--end") a.end = num();
-    else if (k == "--goal-node") a.goal_node = static_cast<int>(num());
-    else if (k == "--start-node") a.start_node = static_cast<int>(num());
-    else if (k == "--context-mode") a.context_mode = v();
-    else if (k == "--waypoint-index") a.waypoint_index = static_cast<int>(num());
-    else if (k == "--waypoint-spacing") a.waypoint_spacing = num();
-    else if (k == "--num-samples") a.num_samples = static_cast<int>(num());
-    else if (k == "--seed") a.seed = static_cast<long>(num());
-    else if (k == "--threads") a.threads = static_cast<int>(num());
-    else if (k == "--frame-id") a.frame_id = v();
-    else if (k == "--camera-x") a.camera_x = num();
-    else if (k == "--camera-y") a.camera_y = num();
-    else if (k == "--center-crop") a.center_crop = true;
-    else if (k == "--reference-topomap") a.reference_topomap = true;
-    else if (k == "--quiet") a.quiet = true;
-    else if (!k.empty() && k[0] == '-') fail("unknown option '" + k + "' (--help)");
-    else if (a.input.empty()) a.input = k;
-    else fail("more than one INPUT ('" + a.input + "', '" + k + "')");
-  }
-  if (a.input.empty() || a.model.empty() || a.out.empty()) fail("INPUT, --model and --out are required (--help)");
+  uni_nav::cli::Args args("uni_predict", kUsage);
+  args.positional("INPUT", &a.input).option("--model", &a.model).option("--goal-image", &a.goal_image);
+  args.option("--topomap", &a.topomap).flag("--explore", &a.explore).option("--out", &a.out);
+  args.option("--image-topic", &a.image_topic).option("--rate", &a.rate).option("--start", &a.start);
+  args.option("--end", &a.end).option("--goal-node", &a.goal_node).option("--start-node", &a.start_node);
+  args.option("--context-mode", &a.context_mode).option("--waypoint-index", &a.waypoint_index);
+  args.option("--waypoint-spacing", &a.waypoint_spacing).option("--num-samples", &a.num_samples);
+  args.option("--seed", &a.seed).option("--threads", &a.threads).option("--frame-id", &a.frame_id);
+  args.option("--camera-x", &a.camera_x).option("--camera-y", &a.camera_y);
+  args.flag("--center-crop", &a.center_crop).flag("--reference-topomap", &a.reference_topomap);
+  args.flag("--quiet", &a.quiet);
+  auto usage = [&](const std::string& why) { std::exit(args.usage(why)); };
+  if (auto rc = args.parse(argc, argv)) std::exit(*rc);
+  if (a.model.empty() || a.out.empty()) usage("--model and --out are required");
   if ((!a.goal_image.empty()) + (!a.topomap.empty()) + a.explore != 1)
-    fail("exactly one of --goal-image, --topomap, --explore");
-  if (!(a.rate > 0.0)) fail("--rate must be > 0");
-  if (a.seed < 0) fail("--seed must be >= 0");
+    usage("exactly one of --goal-image, --topomap, --explore");
+  if (!(a.rate > 0.0)) usage("--rate must be > 0");
+  if (a.seed < 0) usage("--seed must be >= 0");
   return a;
 }
 
@@ -232,7 +205,8 @@ int main(int argc, char** argv) {
     lo.intra_op_threads = 1;
     lo.batch_workers = std::max(1, a.threads);
     PolicyOptions po;
-    if (!parseContextMode(a.context_mode, &po.context.mode)) fail("--context-mode timestamp|camera_rate");
+    if (!parseContextMode(a.context_mode, &po.context.mode))
+      std::exit(uni_nav::cli::Args("uni_predict", "").usage("--context-mode timestamp|camera_rate"));
     po.center_crop = a.center_crop;
     po.waypoint_index = a.waypoint_index;
     po.waypoint_spacing = a.waypoint_spacing;
@@ -249,7 +223,7 @@ int main(int argc, char** argv) {
   const ModelInfo& info = policy->info();
   const std::string csv_path = a.out + ".csv", bag_path = a.out + ".bag";
   std::ofstream csv(csv_path + ".partial");
-  if (!csv) fail("cannot write " + csv_path + ".partial");
+  if (!csv) fail("cannot write " + csv_path + ".partial", uni_nav::cli::kFailure);
   csv << "capture_stamp,step_time,produced,reason,model,distance,reached_goal,track_index,closest_node,track_node,"
          "step_ms,frames_encoded";
   for (int k = 0; k < info.len_traj_pred; ++k) csv << ",x" << k << ",y" << k << ",yaw" << k;
@@ -258,7 +232,7 @@ int main(int argc, char** argv) {
   try {
     out_bag.open(bag_path + ".partial", rosbag::bagmode::Write);
   } catch (const std::exception& e) {
-    fail(bag_path + ".partial: " + e.what());
+    fail(bag_path + ".partial: " + e.what(), uni_nav::cli::kFailure);
   }
 
   const double period = 1.0 / a.rate;
@@ -354,7 +328,7 @@ int main(int argc, char** argv) {
   }
   if (std::rename((csv_path + ".partial").c_str(), csv_path.c_str()) != 0 ||
       std::rename((bag_path + ".partial").c_str(), bag_path.c_str()) != 0)
-    fail("cannot rename the outputs into place");
+    fail("cannot rename the outputs into place", uni_nav::cli::kFailure);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   std::sort(step_ms.begin(), step_ms.end());
   std::fprintf(stderr,
@@ -363,7 +337,7 @@ int main(int argc, char** argv) {
                a.input.c_str(), static_cast<unsigned long>(frames), static_cast<unsigned long>(steps),
                static_cast<unsigned long>(produced), toString(info.type),
                info.random_init ? ", RANDOM-INITIALISED model" : "", static_cast<unsigned long>(undecodable),
-               step_ms.empty() ? std::nan("") : step_ms[step_ms.size() / 2], wall, csv_path.c_str(),
+               uni_nav::percentile(step_ms, 0.5), wall, csv_path.c_str(),
                bag_path.c_str());
   for (const auto& [reason, n] : reasons)
     std::fprintf(stderr, "uni_predict:   %lu steps without prediction: %s\n", static_cast<unsigned long>(n),

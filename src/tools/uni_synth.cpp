@@ -10,13 +10,12 @@
 #include <cstring>
 #include <string>
 
+#include "uni_nav/cli.h"
 #include "uni_nav/synth/recording.h"
 
 using uni_nav::synth::SynthOptions;
 
 namespace {
-
-constexpr int kExitOk = 0, kExitFailure = 1, kExitUsage = 64;
 
 const char* kUsage = R"(uni_synth: writes a synthetic phone recording with exact ground truth
 
@@ -49,84 +48,25 @@ options:
 Exit status: 0 ok, 1 failure, 64 usage.
 )";
 
-bool parseDouble(const char* s, double* out) {
-  char* end = nullptr;
-  *out = std::strtod(s, &end);
-  return end != s && *end == '\0';
-}
-
-bool parseInt(const char* s, long long* out) {
-  char* end = nullptr;
-  *out = std::strtoll(s, &end, 10);
-  return end != s && *end == '\0';
-}
-
-int usage(const std::string& error) {
-  std::fprintf(stderr, "uni_synth: %s\n(see uni_synth --help)\n", error.c_str());
-  return kExitUsage;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
+  namespace cli = uni_nav::cli;
   SynthOptions o;
   bool quiet = false;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i], value;
-    bool has_value = false;
-    const size_t eq = a.find('=');
-    if (a.rfind("--", 0) == 0 && eq != std::string::npos) {
-      value = a.substr(eq + 1);
-      a = a.substr(0, eq);
-      has_value = true;
-    }
-    auto next = [&](std::string* v) {
-      if (has_value) {
-        *v = value;
-        return true;
-      }
-      if (i + 1 >= argc) return false;
-      *v = argv[++i];
-      return true;
-    };
-    std::string v;
-    double d;
-    long long n;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return kExitOk;
-    } else if (a == "--audio") {
-      o.audio = true;
-    } else if (a == "--pedestrians") {
-      o.pedestrians = true;
-    } else if (a == "--no-tum") {
-      o.write_tum = false;
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "--out") {
-      if (!next(&v) || v.empty()) return usage("--out needs a file name");
-      o.out_path = v;
-    } else if (a == "--seed") {
-      if (!next(&v) || !parseInt(v.c_str(), &n) || n < 0) return usage("--seed needs a non-negative integer");
-      o.seed = static_cast<uint64_t>(n);
-    } else if (a == "--duration" || a == "--camera-height" || a == "--fps" || a == "--render-scale") {
-      if (!next(&v) || !parseDouble(v.c_str(), &d)) return usage(a + " needs a number");
-      if (a == "--duration") o.duration_s = d;
-      if (a == "--camera-height") o.camera_height_m = d;
-      if (a == "--fps") o.fps = d;
-      if (a == "--render-scale") o.render_scale = d;
-    } else if (a == "--width" || a == "--height" || a == "--jpeg-quality") {
-      if (!next(&v) || !parseInt(v.c_str(), &n)) return usage(a + " needs an integer");
-      if (a == "--width") o.width = static_cast<int>(n);
-      if (a == "--height") o.height = static_cast<int>(n);
-      if (a == "--jpeg-quality") o.jpeg_quality = static_cast<int>(n);
-    } else {
-      return usage("unknown argument '" + std::string(argv[i]) + "'");
-    }
-  }
-  if (o.out_path.empty()) return usage("--out is required");
+  int64_t seed = static_cast<int64_t>(o.seed);
+  cli::Args args("uni_synth", kUsage);
+  args.option("--out", &o.out_path).option("--seed", &seed).option("--duration", &o.duration_s);
+  args.option("--camera-height", &o.camera_height_m).option("--fps", &o.fps).option("--render-scale", &o.render_scale);
+  args.option("--width", &o.width).option("--height", &o.height).option("--jpeg-quality", &o.jpeg_quality);
+  args.flag("--audio", &o.audio).flag("--pedestrians", &o.pedestrians).flag("--no-tum", &o.write_tum, false);
+  args.flag("--quiet", &quiet);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (seed < 0) return args.usage("--seed needs a non-negative integer");
+  o.seed = static_cast<uint64_t>(seed);
+  if (o.out_path.empty()) return args.usage("--out is required");
   const uni_nav::mcap::Status valid = o.validate();
-  if (!valid) return usage(valid.message);
+  if (!valid) return args.usage(valid.message);
 
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
@@ -145,7 +85,7 @@ int main(int argc, char** argv) {
   const uni_nav::mcap::Status st = uni_nav::synth::writeRecording(o, progress, &report);
   if (!st) {
     std::fprintf(stderr, "uni_synth: %s\n", st.describe().c_str());
-    return kExitFailure;
+    return uni_nav::cli::kFailure;
   }
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   struct stat sb {};
@@ -159,5 +99,5 @@ int main(int argc, char** argv) {
                  o.out_path.c_str(), bytes, report.frames, report.messages, report.tum_path.empty() ? "" : " and ",
                  report.tum_path.c_str(), wall, wall / o.duration_s, ru.ru_maxrss / 1024);
   }
-  return kExitOk;
+  return uni_nav::cli::kOk;
 }

@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <opencv2/core.hpp>
@@ -33,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "uni_nav/cli.h"
 #include "uni_nav/ros/image_conversion.h"
 #include "uni_nav/policy/topomap_builder.h"
 #include "uni_nav/recording/profile.h"
@@ -83,14 +85,15 @@ body pose (REP-103 world), interpolated at each image's stamp. The first frame (
 node 0; images are decoded only for nodes, written as PNG. An image that does not decode is skipped and counted,
 and the next frame takes its place. topomap.yaml: source, topics, pose source, spacing, per node its index,
 capture stamp, message time, x, y, yaw and path length (with poses).
-Exit status: 0 ok, 1 failure (writing the map), 2 usage or input error (missing or unreadable input, no image
-topic, metres without poses, time going backwards, no node); the output is never left half written under DIR.
+Exit status: 0 ok, 1 failure (writing the map), 2 input error (missing or unreadable input, no image topic, metres
+without poses, time going backwards, no node, an existing DIR without --force), 64 usage; the output is never left
+half written under DIR.
 )";
 
 constexpr int kExitFailure = 1;
 constexpr int kExitInput = 2;
 
-/// Usage and input errors (exit 2).
+/// Input errors (exit 2).
 struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
@@ -112,85 +115,53 @@ struct Args {
   bool include_last = false, force = false, quiet = false;
 };
 
-double parseNumber(const std::string& name, const std::string& v) {
-  char* e = nullptr;
-  const double d = std::strtod(v.c_str(), &e);
-  if (v.empty() || *e != '\0' || !std::isfinite(d)) throw InputError("--" + name + ": not a number: '" + v + "'");
-  return d;
-}
-
-Args parseArgs(int argc, char** argv) {
+/// The command line (uni_nav::cli). std::nullopt: main returns *status (0 after --help, 64 after a usage error,
+/// already reported).
+std::optional<Args> parseArgs(int argc, char** argv, int* status) {
   Args a;
-  std::vector<std::string> positional;
-  static const std::set<std::string> with_value = {"spacing-m",  "spacing-s", "out",    "image-topic",
-                                                   "odom-topic", "tf-frames", "start",  "end",
-                                                   "max-width",  "profile",   "smooth", "max-speed"};
-  for (int i = 1; i < argc; ++i) {
-    std::string arg = argv[i];
-    if (arg.rfind("--", 0) != 0 || arg == "--") {
-      positional.push_back(arg);
-      continue;
-    }
-    std::string name = arg.substr(2), value;
-    bool has_value = false;
-    const size_t eq = name.find('=');
-    if (eq != std::string::npos) {
-      value = name.substr(eq + 1);
-      name = name.substr(0, eq);
-      has_value = true;
-    }
-    if (name == "include-last" || name == "force" || name == "quiet") {
-      if (has_value) throw InputError("--" + name + " takes no value");
-      (name == "force" ? a.force : name == "quiet" ? a.quiet : a.include_last) = true;
-      continue;
-    }
-    if (!with_value.count(name)) throw InputError("unknown option " + arg);
-    if (!has_value) {
-      if (i + 1 >= argc) throw InputError("--" + name + " needs a value");
-      value = argv[++i];
-    }
-    if (name == "spacing-m")
-      a.spacing_m = parseNumber(name, value);
-    else if (name == "spacing-s")
-      a.spacing_s = parseNumber(name, value);
-    else if (name == "out")
-      a.out = value;
-    else if (name == "image-topic")
-      a.image_topic = value;
-    else if (name == "odom-topic")
-      a.odom_topic = value;
-    else if (name == "tf-frames")
-      a.tf_frames = value;
-    else if (name == "start")
-      a.start = parseNumber(name, value);
-    else if (name == "end")
-      a.end = parseNumber(name, value);
-    else if (name == "profile")
-      a.profile = value;
-    else if (name == "smooth")
-      a.smooth = parseNumber(name, value);
-    else if (name == "max-speed")
-      a.max_speed = parseNumber(name, value);
-    else if (name == "max-width") {
-      const double w = parseNumber(name, value);
-      if (w < 1 || w > 1e5 || w != std::floor(w)) throw InputError("--max-width must be a positive integer");
-      a.max_width = static_cast<int>(w);
-    }
+  const double unset = std::numeric_limits<double>::quiet_NaN();  // the parser refuses NaN input
+  double spacing_m = unset, spacing_s = unset, start = unset, end = unset, smooth = unset, max_speed = unset;
+  uni_nav::cli::Args args("uni_topomap", kUsage);
+  args.positional("INPUT", &a.input).option("--spacing-m", &spacing_m).option("--spacing-s", &spacing_s);
+  args.option("--out", &a.out).option("--image-topic", &a.image_topic).option("--odom-topic", &a.odom_topic);
+  args.option("--tf-frames", &a.tf_frames).option("--start", &start).option("--end", &end);
+  args.option("--max-width", &a.max_width).option("--profile", &a.profile).option("--smooth", &smooth);
+  args.option("--max-speed", &max_speed).flag("--include-last", &a.include_last).flag("--force", &a.force);
+  args.flag("--quiet", &a.quiet);
+  if (auto rc = args.parse(argc, argv)) {
+    *status = *rc;
+    return std::nullopt;
   }
-  if (positional.size() != 1)
-    throw InputError(positional.empty() ? "no INPUT given"
-                                        : "one INPUT expected, got " + std::to_string(positional.size()));
-  a.input = positional[0];
-  if (a.spacing_m.has_value() == a.spacing_s.has_value()) throw InputError("give one of --spacing-m and --spacing-s");
-  const double spacing = a.spacing_m ? *a.spacing_m : *a.spacing_s;
-  if (!(spacing > 0)) throw InputError("the spacing must be > 0");
-  if (a.out.empty()) throw InputError("--out DIR is required");
-  if (a.start && *a.start < 0) throw InputError("--start must be >= 0");
-  if (a.end && *a.end <= a.start.value_or(0.0)) throw InputError("--end must be after --start");
-  if (a.smooth && *a.smooth < 0) throw InputError("--smooth must be >= 0");
-  if (a.max_speed && !(*a.max_speed > 0)) throw InputError("--max-speed must be > 0");
-  if (!a.tf_frames.empty() && a.tf_frames.find(':') == std::string::npos)
-    throw InputError("--tf-frames must be WORLD:BODY");
+  auto given = [](double v) { return std::isnan(v) ? std::optional<double>() : std::optional<double>(v); };
+  a.spacing_m = given(spacing_m);
+  a.spacing_s = given(spacing_s);
+  a.start = given(start);
+  a.end = given(end);
+  a.smooth = given(smooth);
+  a.max_speed = given(max_speed);
+  std::string why;
+  if (a.spacing_m.has_value() == a.spacing_s.has_value())
+    why = "give one of --spacing-m and --spacing-s";
+  else if (!((a.spacing_m ? *a.spacing_m : *a.spacing_s) > 0))
+    why = "the spacing must be > 0";
+  else if (a.out.empty())
+    why = "--out DIR is required";
+  else if (a.start && *a.start < 0)
+    why = "--start must be >= 0";
+  else if (a.end && *a.end <= a.start.value_or(0.0))
+    why = "--end must be after --start";
+  else if (a.smooth && *a.smooth < 0)
+    why = "--smooth must be >= 0";
+  else if (a.max_speed && !(*a.max_speed > 0))
+    why = "--max-speed must be > 0";
+  else if (!a.tf_frames.empty() && a.tf_frames.find(':') == std::string::npos)
+    why = "--tf-frames must be WORLD:BODY";
+  else if (a.max_width < 0 || a.max_width > 100000)
+    why = "--max-width must be a positive integer";
+  if (!why.empty()) {
+    *status = args.usage(why);
+    return std::nullopt;
+  }
   return a;
 }
 
@@ -637,18 +608,10 @@ void emitDouble(YAML::Emitter& y, double v, int precision) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i)
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-  Args args;
-  try {
-    args = parseArgs(argc, argv);
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "uni_topomap: %s\n(uni_topomap --help)\n", e.what());
-    return kExitInput;
-  }
+  int status = 0;
+  const std::optional<Args> parsed = parseArgs(argc, argv, &status);
+  if (!parsed) return status;
+  const Args& args = *parsed;
   const auto wall_start = std::chrono::steady_clock::now();
   try {
     std::error_code ec;

@@ -1,12 +1,10 @@
 #!/usr/bin/env python3
 """rostest: every node that can move the chair refuses to start on an invalid, mistyped or unknown parameter, with
 exit status 1 and a message naming the parameter."""
-import os
 import subprocess
 import sys
 import unittest
 
-import rospkg
 import rospy
 import rostest
 
@@ -20,6 +18,13 @@ CASES = [
     ("deadman_mux_node", ["_rate:=fast"], "~rate must be a number"),
     ("deadman_mux_node", ["_enable_buton:=3"], "unknown parameter ~enable_buton"),
     ("deadman_mux_node", ["_inhibit_topics:=camera/stale"], "~inhibit_topics must be a list of strings"),
+    ("deadman_mux_node", ["_inhibit_topics:=[camera/stale, '']"], "~inhibit_topics: an empty name"),
+    ("deadman_mux_node", ["_inhibit_topic:=3"], "~inhibit_topic must be a string"),
+    ("deadman_mux_node", ["_joy_publishers:=joystick"], "~joy_publishers must be a list of strings"),
+    ("deadman_mux_node", ["_joy_device:=/dev/input/js0", "_joy_publishers:=[joystick]"],
+     "~joy_publishers has no effect with ~joy_device"),
+    ("deadman_mux_node", ["_joy_deadzone:=1.5"], "~joy_deadzone"),
+    ("chair_monitor_node", ["_interval:=0"], "~interval"),
     ("waypoint_controller_node", ["_mode:=pd"], "~mode"),
     ("waypoint_controller_node", ["_waypoint_timeout:=0"], "~waypoint_timeout"),
     ("waypoint_controller_node", ["_max_linear_speed:=-0.3"], "~max_linear_speed"),
@@ -44,17 +49,28 @@ class BadParamsTest(unittest.TestCase):
         for i, (node, args, text) in enumerate(CASES):
             name = "bad_params_case_%d" % i
             try:
-                # The Python nodes directly: rosrun finds several copies of them (source, devel, build tree).
-                cmd = ["/usr/bin/python3", os.path.join(rospkg.RosPack().get_path("uni_nav"), "scripts", node)] \
-                    if node.endswith(".py") else ["rosrun", "uni_nav", node]
-                p = subprocess.run(cmd + ["__name:=" + name] + args, capture_output=True,
-                                   text=True, timeout=20)
+                p = subprocess.run(["rosrun", "uni_nav", node, "__name:=" + name] + args, capture_output=True,
+                                   stdin=subprocess.DEVNULL, text=True, timeout=20)
             except subprocess.TimeoutExpired:
                 self.fail("%s %s did not exit: it started despite the invalid parameter" % (node, args))
             out = p.stdout + p.stderr
             self.assertEqual(p.returncode, 1, "%s %s: exit %d\n%s" % (node, args, p.returncode, out))
             self.assertIn(text, out, "%s %s: message does not name the parameter\n%s" % (node, args, out))
             self.assertIn("refusing to start", out)
+
+    def test_deprecated_inhibit_topic(self):
+        """The old single ~inhibit_topic still works (one more stop input), with a deprecation warning."""
+        try:
+            p = subprocess.run(["rosrun", "uni_nav", "deadman_mux_node", "__name:=deprecated_key",
+                                "_inhibit_topic:=camera/stale", "_inhibit_topics:=[waypoint_controller/stale]"],
+                               capture_output=True, stdin=subprocess.DEVNULL, text=True, timeout=6)
+            self.fail("the mux exited (%d) on the deprecated key:\n%s%s" % (p.returncode, p.stdout, p.stderr))
+        except subprocess.TimeoutExpired as e:
+            out = (e.stdout or b"").decode() + (e.stderr or b"").decode() if isinstance(e.stdout, bytes) else \
+                (e.stdout or "") + (e.stderr or "")
+        self.assertIn("~inhibit_topic is deprecated", out)
+        self.assertIn("stop input /camera/stale", out)
+        self.assertIn("stop input /waypoint_controller/stale", out)
 
 
 if __name__ == "__main__":

@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <dirent.h>
 #include <cmath>
 #include <cstdlib>
-#include <dirent.h>
 #include <functional>
 #include <map>
 #include <set>
@@ -43,8 +43,8 @@ class YamlCheck {
     }
     std::string why;
     if (!equal(v, field, &why))
-      problems_.push_back(std::string(name) + ": the file says " + YAML::Dump(v) + ", the default is " +
-                          show(field) + (why.empty() ? "" : " (" + why + ")"));
+      problems_.push_back(std::string(name) + ": the file says " + YAML::Dump(v) + ", the default is " + show(field) +
+                          (why.empty() ? "" : " (" + why + ")"));
   }
 
   /// Keys of the file the node does not read.
@@ -194,7 +194,7 @@ TEST(ConfigDefaults, DriftIsReported) {
   YAML::Node yaml = YAML::LoadFile(sourceDir() + "/config/deadman_mux.yaml");
   ASSERT_TRUE(checker<DeadmanMuxNodeOptions>()(yaml).empty());
   yaml.remove("joy_timeout");
-  yaml["policy_timeout"] = 0.6;
+  yaml["policy_timeout"] = "0.75";
   yaml["inhibit_topic"] = "";
   yaml["enable_button"] = "five";
   const auto problems = checker<DeadmanMuxNodeOptions>()(yaml);
@@ -204,7 +204,7 @@ TEST(ConfigDefaults, DriftIsReported) {
     return false;
   };
   EXPECT_TRUE(has("missing joy_timeout"));
-  EXPECT_TRUE(has("policy_timeout: the file says 0.6"));
+  EXPECT_TRUE(has("policy_timeout: the file says 0.75, the default is 0.5"));
   EXPECT_TRUE(has("inhibit_topic: not a parameter"));
   EXPECT_TRUE(has("enable_button: the file says five"));
   EXPECT_EQ(problems.size(), 4u);

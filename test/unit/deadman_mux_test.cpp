@@ -466,9 +466,9 @@ TEST(DeadmanMux, NonFinitePolicyReportsTheDisarm) {
   sim.step(false);
   for (int i = 0; i < 5; ++i) sim.step(true);
   ASSERT_TRUE(sim.mux.armed());
-  EXPECT_FALSE(sim.mux.onPolicy(sim.t, {0.2, 0.0}));
-  EXPECT_TRUE(sim.mux.onPolicy(sim.t + 0.01, {std::numeric_limits<double>::quiet_NaN(), 0.0}));
-  EXPECT_FALSE(sim.mux.onPolicy(sim.t + 0.02, {std::numeric_limits<double>::quiet_NaN(), 0.0}));
+  EXPECT_FALSE(sim.mux.onPolicy(sim.t + 0.01, {0.2, 0.0}));  // after the last cycle (t + 0.001): time runs forward
+  EXPECT_TRUE(sim.mux.onPolicy(sim.t + 0.02, {std::numeric_limits<double>::quiet_NaN(), 0.0}));
+  EXPECT_FALSE(sim.mux.onPolicy(sim.t + 0.03, {std::numeric_limits<double>::quiet_NaN(), 0.0}));
 }
 
 }  // namespace

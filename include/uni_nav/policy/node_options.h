@@ -17,8 +17,8 @@ struct PolicyNodeOptions {
   std::string camera_frame;  ///< "" = the image header's frame_id
   double rate = 4.0;         ///< Hz, in (0, 100]
   std::string device = "cpu";
-  int intra_op_threads = 1;  ///< [1, 64]
-  int batch_workers = 2;     ///< [1, 64]
+  int intra_op_threads = 1;       ///< [1, 64]
+  int batch_workers = 2;          ///< [1, 64]
   std::string optimize = "auto";  ///< auto | on | off
   std::string mode = "navigate";  ///< navigate | explore
   std::string goal_image;
@@ -27,7 +27,7 @@ struct PolicyNodeOptions {
   int start_node = 0;
   /// The policy's options; its enums and seed come from the strings and the number below (policyOptions()).
   policy::PolicyOptions policy;
-  std::string context_mode = "timestamp";   ///< timestamp | camera_rate
+  std::string context_mode = "timestamp";    ///< timestamp | camera_rate
   std::string waypoint_scaling = "spacing";  ///< spacing | max_v_over_rate
   double seed = 0;                           ///< NoMaD noise seed, >= 0 (a double: XML-RPC has no 64-bit integer)
 

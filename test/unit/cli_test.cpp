@@ -1,0 +1,83 @@
+#include "uni_nav/cli.h"
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+namespace uni_nav {
+namespace cli {
+namespace {
+
+struct Parsed {
+  std::string out, input, second;
+  double rate = 4.0;
+  int n = 1;
+  int64_t seed = 0;
+  bool quiet = false, tum = true;
+};
+
+std::optional<int> run(std::vector<const char*> argv, Parsed* p) {
+  argv.insert(argv.begin(), "tool");
+  Args a("tool", "usage: tool INPUT [SECOND] --out FILE\n");
+  a.option("--out", &p->out).option("--rate", &p->rate).option("-n", &p->n).option("--seed", &p->seed);
+  a.flag("--quiet", &p->quiet).flag("--no-tum", &p->tum, false);
+  a.positional("INPUT", &p->input).positional("SECOND", &p->second, false);
+  return a.parse(static_cast<int>(argv.size()), argv.data());
+}
+
+TEST(Cli, ParsesOptionsFlagsAndPositionals) {
+  Parsed p;
+  EXPECT_FALSE(run({"in.mcap", "--out", "x", "--rate=2.5", "-n", "7", "--seed", "12345678901", "--quiet", "--no-tum",
+                    "__name:=ros_remap", "two"},
+                   &p));
+  EXPECT_EQ(p.input, "in.mcap");
+  EXPECT_EQ(p.second, "two");
+  EXPECT_EQ(p.out, "x");
+  EXPECT_DOUBLE_EQ(p.rate, 2.5);
+  EXPECT_EQ(p.n, 7);
+  EXPECT_EQ(p.seed, 12345678901);
+  EXPECT_TRUE(p.quiet);
+  EXPECT_FALSE(p.tum);
+  Parsed q;
+  EXPECT_FALSE(run({"in", "--rate", "-1e-3"}, &q));  // a negative value is a value
+  EXPECT_DOUBLE_EQ(q.rate, -1e-3);
+  EXPECT_EQ(q.second, "");  // optional positional
+}
+
+TEST(Cli, HelpIsExitZero) {
+  Parsed p;
+  EXPECT_EQ(run({"--help"}, &p), kOk);
+  EXPECT_EQ(run({"in", "-h", "--bogus"}, &p), kOk);
+}
+
+TEST(Cli, EveryUsageErrorIs64) {
+  for (const auto& argv : std::vector<std::vector<const char*>>{
+           {},                           // INPUT missing
+           {"in", "--bogus"},            // unknown option
+           {"in", "--out"},              // missing value
+           {"in", "--rate", "fast"},     // not a number
+           {"in", "--rate", "inf"},      // not finite
+           {"in", "--rate", "1.5x"},     // trailing garbage
+           {"in", "-n", "2.5"},          // not an integer
+           {"in", "-n", "99999999999"},  // out of int's range
+           {"in", "--quiet=yes"},        // a flag with a value
+           {"in", "two", "three"},       // an extra positional
+       }) {
+    Parsed p;
+    EXPECT_EQ(run(argv, &p), kUsage) << (argv.empty() ? "(none)" : argv.back());
+  }
+}
+
+TEST(Cli, Conventions) {
+  EXPECT_EQ(kOk, 0);
+  EXPECT_EQ(kFailure, 1);
+  EXPECT_EQ(kBadInput, 2);
+  EXPECT_EQ(kUsage, 64);
+  Args a("tool", "");
+  EXPECT_EQ(a.usage("--out is required"), kUsage);
+  EXPECT_EQ(a.fail(kBadInput, "x: unreadable"), kBadInput);
+}
+
+}  // namespace
+}  // namespace cli
+}  // namespace uni_nav
