@@ -223,6 +223,8 @@ if(UNI_NAV_SAMPLE_RECORDING)
     DEPENDS uni_topomap ${UNI_NAV_SAMPLE}
     COMMENT "uni_topomap: the demo's topological map ${UNI_NAV_SAMPLE_TOPOMAP}")
   add_custom_target(sample_topomap ALL DEPENDS ${UNI_NAV_SAMPLE_TOPOMAP}/topomap.yaml)
+  # Without this, make runs the sample's uni_synth command in both targets at once (two writers of one file).
+  add_dependencies(sample_topomap sample_recording)
   install(DIRECTORY ${UNI_NAV_SAMPLE_TOPOMAP} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/recordings)
 endif()
 

@@ -30,5 +30,5 @@ if(CATKIN_ENABLE_TESTING)
   # named in launch/*.launch and test/rostest/*.test: exactly one match, the devel space's.
   add_test(NAME rosrun_unique COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
            ${PROJECT_SOURCE_DIR}/test/check_rosrun.py ${PROJECT_SOURCE_DIR}
-           ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+           ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION} $<IF:$<BOOL:${UNI_NAV_CHAIR_SIDE}>,chair,full>)
 endif()

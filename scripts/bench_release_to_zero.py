@@ -2,9 +2,10 @@
 """Release-to-zero time of deadman_mux_node: from publishing the Joy that releases the enable button to receiving the
 first zero cmd_vel, while the mux forwards a 20 Hz policy command.
 
-Usage: bench_release_to_zero.py [--mux PATH]... [--trials N] [--seed S]
+Usage: bench_release_to_zero.py [--mux PATH]... [--trials N] [--rounds R] [--seed S]
 Each --mux (default: the devel space's deadman_mux_node; give several, e.g. an older build, to compare them in one
-run) runs against its own master on a free port, with config/deadman_mux.yaml's defaults. Per trial: release, press,
+run) runs against its own master on a free port, with config/deadman_mux.yaml's defaults; the binaries take turns
+(--rounds) so that they see the same machine load. Per trial: release, press,
 wait until cmd_vel moves, then wait a random 0-100 ms (so the release falls at a uniformly random phase of the mux's
 50 ms cycle) and release. Both ends use TCP_NODELAY. Prints median, p90 and max per binary (uni_nav_stats.percentile,
 the project's one percentile definition) and the ratio of medians to the first binary."""
@@ -57,7 +58,10 @@ def run_one(mux, trials, rng):
                 if time.monotonic() > deadline:
                     raise RuntimeError("roscore did not start")
                 time.sleep(0.1)
-        node = subprocess.Popen([mux, "__name:=deadman_mux"], env=env, stdout=subprocess.DEVNULL,
+        # Its own build's libraries first (a binary of another build must not load this one's uni_nav libraries).
+        lib = os.path.dirname(os.path.dirname(os.path.abspath(mux)))
+        node_env = dict(env, LD_LIBRARY_PATH=lib + os.pathsep + env.get("LD_LIBRARY_PATH", ""))
+        node = subprocess.Popen([mux, "__name:=deadman_mux"], env=node_env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL, start_new_session=True)
         import rospy
         from geometry_msgs.msg import Twist
@@ -137,6 +141,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--mux", action="append", help="deadman_mux_node binary (repeatable)")
     ap.add_argument("--trials", type=int, default=40)
+    ap.add_argument("--rounds", type=int, default=4,
+                    help="the binaries take turns, trials/rounds each per round, so that they see the same load")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--one", help=argparse.SUPPRESS)  # internal: measure one binary, print the latencies
     a = ap.parse_args()
@@ -145,15 +151,18 @@ def main():
         print(" ".join("%.6f" % x for x in lat))
         return 0
     muxes = a.mux or [default_mux()]
-    results = []
-    for m in muxes:  # one process each (rospy initialises once per process)
-        p = subprocess.run([sys.executable, os.path.abspath(__file__), "--one", m, "--trials", str(a.trials),
-                            "--seed", str(a.seed)], capture_output=True, text=True)
-        if p.returncode != 0:
-            sys.exit("bench_release_to_zero: %s failed:\n%s" % (m, p.stderr[-2000:]))
-        results.append((m, [float(x) for x in p.stdout.split()]))
+    results = [(m, []) for m in muxes]
+    per_round = max(1, a.trials // max(1, a.rounds))
+    for r in range(max(1, a.rounds)):
+        for m, lat in results:  # one process each (rospy initialises once per process)
+            p = subprocess.run([sys.executable, os.path.abspath(__file__), "--one", m, "--trials", str(per_round),
+                                "--seed", str(a.seed + r)], capture_output=True, text=True)
+            if p.returncode != 0:
+                sys.exit("bench_release_to_zero: %s failed:\n%s" % (m, p.stderr[-2000:]))
+            lat.extend(float(x) for x in p.stdout.split())
     base = percentile(results[0][1], 0.5)
-    print("release -> first zero cmd_vel received, %d trials each (ms):" % a.trials)
+    print("release -> first zero cmd_vel received, %d trials each in %d rounds (ms):" % (
+        len(results[0][1]), max(1, a.rounds)))
     for m, lat in results:
         med = percentile(lat, 0.5)
         print("  %-60s median %6.2f  p90 %6.2f  max %6.2f  min %6.2f  (median x%.2f)" % (

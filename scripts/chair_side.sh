@@ -3,14 +3,17 @@
 # docs/chair-side.md) from a clean ROS environment (no other devel space as an underlay), in BUILD_DIR (default
 # $UNI_NAV_CHAIR_BUILD or /tmp/uni_nav_chair_build): outside the source folder, since rosrun skips everything below
 # <package>/build/ and would find a second copy of every node anywhere else in the folder.
-# Usage: scripts/chair_side.sh [--tests] [BUILD_DIR]   --tests: also build and run its tests (ctest -j2)
+# Usage: scripts/chair_side.sh [--tests] [BUILD_DIR] [-- CTEST_ARGS...]   --tests: also build and run its tests
+#   (ctest -j2 CTEST_ARGS, e.g. -- -R mux)
 set -eo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-tests=0; build="${UNI_NAV_CHAIR_BUILD:-/tmp/uni_nav_chair_build}"
-for a in "$@"; do
+tests=0; build="${UNI_NAV_CHAIR_BUILD:-/tmp/uni_nav_chair_build}"; ctest_args=()
+while [ $# -gt 0 ]; do
+  a="$1"; shift
   case "$a" in
+    --) ctest_args=("$@"); break ;;
     --tests) tests=1 ;;
-    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
     -*) echo "chair_side.sh: unknown option '$a'" >&2; exit 64 ;;
     *) build="$a" ;;
   esac
@@ -27,5 +30,5 @@ if [ $tests = 1 ]; then
   cmake --build "$build" -j2 --target tests
   # shellcheck disable=SC1091
   source "$build/devel/setup.bash"
-  cd "$build" && ctest -j2 --output-on-failure
+  cd "$build" && ctest -j2 --output-on-failure "${ctest_args[@]}"
 fi

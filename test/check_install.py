@@ -3,8 +3,10 @@
 messages and the env hook, used from the install space alone (no devel space, no source folder in the environment).
 
 Usage: check_install.py BUILD_DIR [chair]   (chair: a chair-side build, which has no tools: the node checks only)
-Installs BUILD_DIR into a temporary prefix outside the source folder (`cmake --install BUILD_DIR --prefix P`; rosrun
-would see a prefix below the package), then in a clean environment that sources only P/setup.bash:
+Installs BUILD_DIR into a temporary folder D outside the source folder (rosrun would see one below the package) with
+`DESTDIR=D cmake --install BUILD_DIR` (catkin installs setup.bash & co. to the configured CMAKE_INSTALL_PREFIX as an
+absolute path, which --prefix does not move; DESTDIR does, and every file must land below D), so the install space is
+P = D/CMAKE_INSTALL_PREFIX. Then in a clean environment that sources only P/setup.bash (relocatable: it finds itself):
   - rospack finds uni_nav in P/share, catkin_find its executables in P/lib/uni_nav;
   - the tools run: `rosrun uni_nav uni_mcap --help`, `uni_mcap info` of the installed sample recording (through the
     env hook's UNI_NAV_SAMPLE_RECORDING) when it was built, `uni_trial_report --help` (its module beside it);
@@ -72,13 +74,21 @@ sys.exit(0 if got["state"] > 10 and got["cmd"] > 10 and got["joy"] > 10 else 1)
 def main():
     build = os.path.abspath(sys.argv[1])
     chair = len(sys.argv) > 2 and sys.argv[2] == "chair"
-    prefix = tempfile.mkdtemp(prefix="uni_nav_install_")
+    destdir = tempfile.mkdtemp(prefix="uni_nav_install_")
     procs = []
     try:
-        r = subprocess.run(["cmake", "--install", build, "--prefix", prefix], capture_output=True, text=True,
-                           timeout=600)
+        cache = open(os.path.join(build, "CMakeCache.txt")).read()
+        configured = next(line.split("=", 1)[1] for line in cache.splitlines()
+                          if line.startswith("CMAKE_INSTALL_PREFIX:"))
+        prefix = os.path.join(destdir, configured.lstrip("/"))
+        r = subprocess.run(["cmake", "--install", build], env=dict(os.environ, DESTDIR=destdir), capture_output=True,
+                           text=True, timeout=600)
         if not check(r.returncode == 0, "cmake --install failed:\n" + r.stderr[-3000:]):
             return 1
+        # The manifest names catkin's absolute destinations without DESTDIR: each file must be below D all the same.
+        outside = [f for f in open(os.path.join(build, "install_manifest.txt")).read().split()
+                   if not f.startswith(destdir + "/") and not os.path.lexists(destdir + f)]
+        check(not outside, "installed outside DESTDIR: %s" % outside[:5])
         port = free_port()
         env = clean_env(prefix, port)
         r = sh(prefix, env, "rospack find uni_nav && catkin_find --libexec uni_nav && echo $UNI_NAV_SAMPLE_RECORDING")
@@ -143,7 +153,7 @@ def main():
                     p.wait(15)
                 except Exception:  # noqa: BLE001
                     os.killpg(p.pid, 9)
-        shutil.rmtree(prefix, ignore_errors=True)
+        shutil.rmtree(destdir, ignore_errors=True)
 
 
 if __name__ == "__main__":

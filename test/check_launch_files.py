@@ -19,6 +19,10 @@ EXPECTED = {  # launch file, extra args -> nodes that must be in it
     ("inspect_recording.launch", ()): {"/mcap_replay", "/rviz"},
     ("inspect_recording.launch", ("model_file:=m.pt", "bag:=x.bag", "rviz:=false")): {"/player", "/policy"},
     ("record_trial.launch", ()): {"/record_trial"},
+    ("wheelchair.launch", ("side:=chair", "sim_chair:=true")): {"/joystick", "/deadman_mux", "/sim_chair"},
+    ("wheelchair.launch", ("side:=chair", "joy_direct:=true")): {"/deadman_mux"},
+    ("wheelchair.launch", ("side:=laptop", "model_file:=m.pt")): {"/phone_receiver", "/policy", "/waypoint_controller",
+                                                                  "/robot_state_publisher", "/camera_mount"},
     ("safety_chain.launch", ()): {"/joystick", "/waypoint_controller", "/deadman_mux"},
     ("phone_receiver.launch", ()): {"/phone_receiver"},
     ("replay_scenario.launch", ()): {"/player", "/deadman_mux", "/chair_monitor"},
@@ -26,7 +30,52 @@ EXPECTED = {  # launch file, extra args -> nodes that must be in it
 UNEXPECTED = {("wheelchair.launch", ("model_file:=m.pt", "rviz:=true", "use_joystick:=false")): {"/joystick"},
               ("inspect_recording.launch", ("model_file:=m.pt", "bag:=x.bag", "rviz:=false")): {"/mcap_replay",
                                                                                               "/rviz"},
-              ("demo.launch", ()): {"/joystick", "/rviz"}}
+              ("demo.launch", ()): {"/joystick", "/rviz"},
+              ("wheelchair.launch", ("side:=chair", "sim_chair:=true")): {"/policy", "/phone_receiver",
+                                                                           "/waypoint_controller", "/camera_mount"},
+              ("wheelchair.launch", ("side:=chair", "joy_direct:=true")): {"/joystick"},
+              ("wheelchair.launch", ("side:=laptop", "model_file:=m.pt")): {"/deadman_mux", "/joystick"}}
+
+# wheelchair.launch across two computers: args -> {node: (machine, {param: value})} (docs/chair-side.md).
+MACHINES = {
+    ("chair:=chair.local", "laptop_ns:=/laptop"): {
+        "/phone_receiver": ("laptop", {}), "/policy": ("laptop", {}), "/waypoint_controller": ("laptop", {}),
+        "/joystick": ("chair", {}),
+        "/deadman_mux": ("chair", {"joy_publishers": ["joystick"], "joy_device": "",
+                                   "inhibit_topics": ["/laptop/camera/stale", "/laptop/waypoint_controller/stale"]}),
+    },
+    ("joy_direct:=true", "joy_device:=/dev/input/js1"): {
+        "/deadman_mux": ("chair", {"joy_publishers": [], "joy_device": "/dev/input/js1",
+                                   "inhibit_topics": ["camera/stale", "waypoint_controller/stale"]}),
+    },
+    ("use_joystick:=false",): {"/deadman_mux": ("chair", {"joy_publishers": [], "joy_device": ""})},
+}
+
+
+def check_machines(launch_dir, failures):
+    """The <machine> of every node of wheelchair.launch's halves, and the mux's Joy trust, as roslaunch resolves them."""
+    import roslaunch.config
+    import roslaunch.xmlloader
+    for args, want in MACHINES.items():
+        cfg = roslaunch.config.ROSLaunchConfig()
+        roslaunch.xmlloader.XmlLoader().load(os.path.join(launch_dir, "wheelchair.launch"), cfg,
+                                             argv=["check"] + ["model_file:=m.pt"] + list(args), verbose=False)
+        nodes = {n.namespace + n.name: n for n in cfg.nodes}
+        for node, (machine, params) in want.items():
+            if node not in nodes:
+                failures.append("wheelchair.launch %s: no %s" % (" ".join(args), node))
+                continue
+            if nodes[node].machine_name != machine:
+                failures.append("wheelchair.launch %s: %s runs on %r, not %r" % (" ".join(args), node,
+                                                                                nodes[node].machine_name, machine))
+            for key, value in params.items():
+                got = cfg.params.get(node + "/" + key)
+                if got is None or got.value != value:
+                    failures.append("wheelchair.launch %s: %s/%s is %r, not %r" % (
+                        " ".join(args), node, key, got.value if got else None, value))
+        if "chair:=chair.local" in args and cfg.machines.get("chair") is not None and \
+                cfg.machines["chair"].address != "chair.local":
+            failures.append("wheelchair.launch: the chair machine's address is %r" % cfg.machines["chair"].address)
 
 
 def main():
@@ -48,6 +97,7 @@ def main():
         bad = UNEXPECTED.get((name, args), set()) & nodes
         if bad:
             failures.append("%s %s: nodes that must not start: %s" % (name, " ".join(args), sorted(bad)))
+    check_machines(launch_dir, failures)
     for name in sorted(os.listdir(launch_dir)):
         if not name.endswith(".launch"):
             continue

@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """`rosrun uni_nav NAME` finds exactly one executable, the devel space's, for every node, tool and script.
 
-Usage: check_rosrun.py SOURCE_DIR DEVEL_LIB_DIR   (run through devel/env.sh: rosrun must see the devel space)
+Usage: check_rosrun.py SOURCE_DIR DEVEL_LIB_DIR [chair]   (run through devel/env.sh: rosrun must see the devel space)
 NAMEs: every executable file in DEVEL_LIB_DIR except the unit-test binaries, and every `pkg="uni_nav" type="..."`
-of launch/*.launch and test/rostest/*.test. rosrun runs with `--prefix echo` (it prints the path it would run) and
+of launch/*.launch and test/rostest/*.test (chair: a chair-side build, which does not build the laptop's nodes: only
+those of them it built). rosrun runs with `--prefix echo` (it prints the path it would run) and
 stdin closed (a non-unique name makes it print a numbered list and wait for a choice)."""
 import glob
 import os
@@ -31,7 +32,8 @@ def main():
     programs = {n for n in os.listdir(devel_lib)
                 if os.path.isfile(os.path.join(devel_lib, n)) and os.access(os.path.join(devel_lib, n), os.X_OK)
                 and not re.search(r"_test(_asan)?$", n)}
-    names = programs | launch_types(source)
+    chair = len(sys.argv) > 3 and sys.argv[3] == "chair"
+    names = programs | (launch_types(source) & programs if chair else launch_types(source))
     # The names users start: if one of them is missing from the devel space, the listing above is wrong.
     for required in ("joystick_node", "deadman_mux_node", "waypoint_controller_node", "chair_monitor_node"):
         if required not in programs:

@@ -9,7 +9,8 @@ import rospy
 import rostest
 
 CASES = [
-    # (node, parameter arguments, text the error must contain)
+    # (node, parameter arguments, text the error must contain[, private parameters set on the server first: lists,
+    # which a roscpp command line cannot give])
     ("deadman_mux_node", ["_joy_timeout:=0.0"], "~joy_timeout"),
     ("deadman_mux_node", ["_policy_timeout:=-0.5"], "~policy_timeout"),
     ("deadman_mux_node", ["_max_linear:=-0.1"], "~max_linear"),
@@ -18,11 +19,11 @@ CASES = [
     ("deadman_mux_node", ["_rate:=fast"], "~rate must be a number"),
     ("deadman_mux_node", ["_enable_buton:=3"], "unknown parameter ~enable_buton"),
     ("deadman_mux_node", ["_inhibit_topics:=camera/stale"], "~inhibit_topics must be a list of strings"),
-    ("deadman_mux_node", ["_inhibit_topics:=[camera/stale, '']"], "~inhibit_topics: an empty name"),
+    ("deadman_mux_node", [], "~inhibit_topics: an empty name", {"inhibit_topics": ["camera/stale", ""]}),
     ("deadman_mux_node", ["_inhibit_topic:=3"], "~inhibit_topic must be a string"),
     ("deadman_mux_node", ["_joy_publishers:=joystick"], "~joy_publishers must be a list of strings"),
-    ("deadman_mux_node", ["_joy_device:=/dev/input/js0", "_joy_publishers:=[joystick]"],
-     "~joy_publishers has no effect with ~joy_device"),
+    ("deadman_mux_node", ["_joy_device:=/dev/input/js0"], "~joy_publishers has no effect with ~joy_device",
+     {"joy_publishers": ["joystick"]}),
     ("deadman_mux_node", ["_joy_deadzone:=1.5"], "~joy_deadzone"),
     ("chair_monitor_node", ["_interval:=0"], "~interval"),
     ("waypoint_controller_node", ["_mode:=pd"], "~mode"),
@@ -44,12 +45,30 @@ CASES = [
 ]
 
 
+_RESOLVED = {}
+
+
+def executable(node):
+    """What `rosrun uni_nav NODE` runs (one match: rosrun_unique), looked up once per node: rosrun searches the whole
+    package folder on every call."""
+    if node not in _RESOLVED:
+        p = subprocess.run(["rosrun", "--prefix", "echo", "uni_nav", node], capture_output=True, text=True,
+                           stdin=subprocess.DEVNULL, timeout=60)
+        lines = p.stdout.split()
+        assert p.returncode == 0 and len(lines) == 1, "rosrun uni_nav %s: %r %s" % (node, lines, p.stderr)
+        _RESOLVED[node] = lines[0]
+    return _RESOLVED[node]
+
+
 class BadParamsTest(unittest.TestCase):
     def test_refuse_to_start(self):
-        for i, (node, args, text) in enumerate(CASES):
+        for i, case in enumerate(CASES):
+            node, args, text = case[:3]
             name = "bad_params_case_%d" % i
+            for key, value in (case[3] if len(case) > 3 else {}).items():
+                rospy.set_param("/%s/%s" % (name, key), value)
             try:
-                p = subprocess.run(["rosrun", "uni_nav", node, "__name:=" + name] + args, capture_output=True,
+                p = subprocess.run([executable(node), "__name:=" + name] + args, capture_output=True,
                                    stdin=subprocess.DEVNULL, text=True, timeout=20)
             except subprocess.TimeoutExpired:
                 self.fail("%s %s did not exit: it started despite the invalid parameter" % (node, args))
@@ -60,14 +79,14 @@ class BadParamsTest(unittest.TestCase):
 
     def test_deprecated_inhibit_topic(self):
         """The old single ~inhibit_topic still works (one more stop input), with a deprecation warning."""
+        rospy.set_param("/deprecated_key/inhibit_topics", ["waypoint_controller/stale"])
         try:
-            p = subprocess.run(["rosrun", "uni_nav", "deadman_mux_node", "__name:=deprecated_key",
-                                "_inhibit_topic:=camera/stale", "_inhibit_topics:=[waypoint_controller/stale]"],
+            p = subprocess.run([executable("deadman_mux_node"), "__name:=deprecated_key",
+                                "_inhibit_topic:=camera/stale"],
                                capture_output=True, stdin=subprocess.DEVNULL, text=True, timeout=6)
             self.fail("the mux exited (%d) on the deprecated key:\n%s%s" % (p.returncode, p.stdout, p.stderr))
-        except subprocess.TimeoutExpired as e:
-            out = (e.stdout or b"").decode() + (e.stderr or b"").decode() if isinstance(e.stdout, bytes) else \
-                (e.stdout or "") + (e.stderr or "")
+        except subprocess.TimeoutExpired as e:  # it kept running: what it said so far (bytes, whatever text=True)
+            out = "".join(x.decode() if isinstance(x, bytes) else x for x in (e.stdout, e.stderr) if x)
         self.assertIn("~inhibit_topic is deprecated", out)
         self.assertIn("stop input /camera/stale", out)
         self.assertIn("stop input /waypoint_controller/stale", out)
