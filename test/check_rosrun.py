@@ -6,6 +6,7 @@ NAMEs: every executable file in DEVEL_LIB_DIR except the unit-test binaries, and
 of launch/*.launch and test/rostest/*.test (chair: a chair-side build, which does not build the laptop's nodes: only
 those of them it built). rosrun runs with `--prefix echo` (it prints the path it would run) and
 stdin closed (a non-unique name makes it print a numbered list and wait for a choice)."""
+import concurrent.futures
 import glob
 import os
 import re
@@ -38,15 +39,19 @@ def main():
     for required in ("joystick_node", "deadman_mux_node", "waypoint_controller_node", "chair_monitor_node"):
         if required not in programs:
             sys.exit("check_rosrun: %s is not in %s" % (required, devel_lib))
-    failures = []
-    for name in sorted(names):
+    def lookup(name):
         p = subprocess.run(["rosrun", "--prefix", "echo", "uni_nav", name], stdin=subprocess.DEVNULL,
-                           capture_output=True, text=True, timeout=60)
+                           capture_output=True, text=True, timeout=120)
         out = p.stdout.strip().splitlines()
         expected = os.path.join(devel_lib, name)
         if p.returncode != 0 or len(out) != 1 or os.path.realpath(out[0]) != expected:
-            failures.append("rosrun uni_nav %s: exit %d, printed %r (expected exactly %s)%s" % (
-                name, p.returncode, out, expected, ("; " + p.stderr.strip()) if p.stderr.strip() else ""))
+            return "rosrun uni_nav %s: exit %d, printed %r (expected exactly %s)%s" % (
+                name, p.returncode, out, expected, ("; " + p.stderr.strip()) if p.stderr.strip() else "")
+        return None
+
+    # A few at a time: each rosrun mostly waits (rospack, catkin_find, find over the package folder).
+    with concurrent.futures.ThreadPoolExecutor(max_workers=4) as pool:
+        failures = [f for f in pool.map(lookup, sorted(names)) if f]
     print("check_rosrun: %d names, %d failures" % (len(names), len(failures)))
     for f in failures:
         print("  " + f)

@@ -24,6 +24,7 @@
 #include "uni_nav/joystick_device.h"
 #include "uni_nav/node_options.h"
 #include "uni_nav/stop_inputs.h"
+#include "uni_nav/ros/joy.h"
 #include "uni_nav/ros/params.h"
 #include "uni_nav/ros/safe_spin.h"
 
@@ -159,14 +160,7 @@ class DeadmanMuxNode {
     device_ = std::make_unique<JoystickDevice>(d, std::move(cb));
   }
 
-  void publishJoy(const JoystickState& state) {
-    sensor_msgs::Joy msg;
-    msg.header.stamp = ros::Time::now();
-    msg.header.frame_id = "joy";
-    msg.axes = state.axes();
-    msg.buttons = state.buttons();
-    joy_pub_.publish(msg);
-  }
+  void publishJoy(const JoystickState& state) { joy_pub_.publish(joyMessage(state, "joy")); }
 
   void onTwist(const geometry_msgs::Twist::ConstPtr& msg) { onPolicy(msg->linear.x, msg->angular.z); }
 

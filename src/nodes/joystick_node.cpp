@@ -13,6 +13,7 @@
 
 #include "uni_nav/joystick_device.h"
 #include "uni_nav/node_options.h"
+#include "uni_nav/ros/joy.h"
 #include "uni_nav/ros/params.h"
 
 namespace uni_nav {
@@ -49,12 +50,7 @@ class JoystickNode {
 
  private:
   void publish(const JoystickState& state) {
-    sensor_msgs::Joy msg;
-    msg.header.stamp = ros::Time::now();
-    msg.header.frame_id = options_.frame_id;
-    msg.axes = state.axes();
-    msg.buttons = state.buttons();
-    pub_.publish(msg);
+    pub_.publish(joyMessage(state, options_.frame_id));
     ++published_;
   }
 

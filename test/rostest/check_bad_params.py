@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """rostest: every node that can move the chair refuses to start on an invalid, mistyped or unknown parameter, with
 exit status 1 and a message naming the parameter."""
+import signal
 import subprocess
 import sys
+import time
 import unittest
 
 import rospy
@@ -79,18 +81,30 @@ class BadParamsTest(unittest.TestCase):
 
     def test_deprecated_inhibit_topic(self):
         """The old single ~inhibit_topic still works (one more stop input), with a deprecation warning."""
+        import rosgraph
         rospy.set_param("/deprecated_key/inhibit_topics", ["waypoint_controller/stale"])
-        try:
-            p = subprocess.run([executable("deadman_mux_node"), "__name:=deprecated_key",
-                                "_inhibit_topic:=camera/stale"],
-                               capture_output=True, stdin=subprocess.DEVNULL, text=True, timeout=6)
-            self.fail("the mux exited (%d) on the deprecated key:\n%s%s" % (p.returncode, p.stdout, p.stderr))
-        except subprocess.TimeoutExpired as e:  # it kept running: what it said so far (bytes, whatever text=True)
-            out = "".join(x.decode() if isinstance(x, bytes) else x for x in (e.stdout, e.stderr) if x)
-        self.assertIn("~inhibit_topic is deprecated", out)
-        self.assertIn("stop input /camera/stale", out)
-        self.assertIn("stop input /waypoint_controller/stale", out)
+        p = subprocess.Popen([executable("deadman_mux_node"), "__name:=deprecated_key", "_inhibit_topic:=camera/stale"],
+                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        master = rosgraph.Master("/check_bad_params")
+        want = {"/camera/stale", "/waypoint_controller/stale"}
 
+        def subscribed():
+            _, subs, _ = master.getSystemState()
+            return {t for t, nodes in subs if "/deprecated_key" in nodes} & want
+        deadline = time.time() + 20
+        while time.time() < deadline and p.poll() is None and subscribed() != want:
+            time.sleep(0.1)
+        got = subscribed()
+        running = p.poll() is None
+        p.send_signal(signal.SIGINT)
+        try:
+            _, err = p.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            _, err = p.communicate()
+        self.assertTrue(running, "the mux exited on the deprecated key:\n" + err)
+        self.assertEqual(got, want, "the mux's stop inputs")
+        self.assertIn("~inhibit_topic is deprecated", err)
 
 if __name__ == "__main__":
     rospy.init_node("check_bad_params")

@@ -25,7 +25,8 @@ import tempfile
 
 tool, workroot = os.path.abspath(sys.argv[1]), sys.argv[2]
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(os.path.realpath(tool)))
+# The module under test from the source folder (the tool is the devel space's relay, which runs scripts/ itself).
+sys.path.insert(0, os.path.join(HERE, "..", "..", "scripts"))
 sys.path.insert(0, HERE)
 import make_trial_bags as gen  # noqa: E402  (the generating parameters)
 import trial_report as tr  # noqa: E402  (the module under test)
