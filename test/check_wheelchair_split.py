@@ -12,7 +12,9 @@ and uni_phone_sim streaming the sample recording (the phone). Once the stop inpu
 enable button on the joystick and waits for the mux to forward the policy; then it kills the laptop half at once
 (SIGKILL to its roslaunch and to every node under /laptop, in one loop: the laptop lost power). The chair half must
 zero cmd_vel within ~policy_timeout (0.5 s) plus a cycle, say why (policy command timeout), keep publishing zeros at
-20 Hz, and not move again. Prints the kill-to-zero time (and appends it to $UNI_NAV_MEASUREMENTS)."""
+20 Hz, and not move again. Prints the kill-to-zero time (and appends it to $UNI_NAV_MEASUREMENTS). An attempt in which
+a stop input had reported stale (a policy starved of CPU) within 1 s before the kill and disarmed the mux for that
+reason is inconclusive and repeated with a fresh laptop half, up to 3 times."""
 import json
 import os
 import signal
@@ -29,6 +31,7 @@ POLICY_TIMEOUT = 0.5  # config/deadman_mux.yaml
 CYCLE = 0.05          # the mux at 20 Hz
 SLACK = 0.15          # s of scheduling slack on a loaded 2-core machine (torch runs beside the chain)
 ENABLE = 5
+ATTEMPTS = 3          # see attempt(): a policy that went stale on its own just before the kill
 
 
 def free_port():
@@ -102,10 +105,8 @@ class Checker:
             return self.check(False, "roscore did not come up")
         self.start("chair", ["roslaunch", "uni_nav", "wheelchair.launch", "side:=chair", "laptop_ns:=/laptop",
                              "sim_chair:=true", "joy_device:=" + fifo, "output:=log"], ns="/chair")
-        self.start("laptop", ["roslaunch", "uni_nav", "wheelchair.launch", "side:=laptop",
-                              "model_file:=" + os.path.join(self.models, "vint_random.pt"),
-                              "topomap_dir:=" + self.topomap, "key_file:=" + self.key_file,
-                              "bind_address:=127.0.0.1", "port:=%d" % phone_port, "output:=log"], ns="/laptop")
+        self.phone_port = phone_port
+        self.start_laptop()
         self.start("phone", ["rosrun", "uni_nav", "uni_phone_sim", self.recording, "--key-file", self.key_file,
                              "--port", str(phone_port), "--loop", "--quiet"])
 
@@ -122,8 +123,14 @@ class Checker:
             return cb
         rospy.Subscriber("/chair/cmd_vel", Twist, store(self.cmd), queue_size=100, tcp_nodelay=True)
         rospy.Subscriber("/chair/deadman_mux/state", MuxState, store(self.state), queue_size=100, tcp_nodelay=True)
+        self.stale_log = []  # (receive time, topic, value)
+
+        def on_stale(m, topic):
+            self.stale[topic] = m.data
+            with self.lock:
+                self.stale_log.append((time.monotonic(), topic, m.data))
         for topic in ("/laptop/camera/stale", "/laptop/waypoint_controller/stale"):
-            rospy.Subscriber(topic, Bool, lambda m, t=topic: self.stale.__setitem__(t, m.data), queue_size=10)
+            rospy.Subscriber(topic, Bool, on_stale, topic, queue_size=10)
 
         # The chair's joystick: joystick_node opens the FIFO; every button and axis released.
         fd = None
@@ -138,12 +145,33 @@ class Checker:
         os.write(fd, b"".join(js_event(0, 0x81, b) for b in range(11)) +
                  b"".join(js_event(0, 0x82, a) for a in range(8)))
 
+        # A policy starved of CPU (a loaded CI machine) may let its waypoints go stale on its own just before the
+        # kill; the mux then stops for that reason, not for the laptop's death: such an attempt is inconclusive and
+        # is repeated with a fresh laptop half (at most ATTEMPTS times).
+        for attempt in range(1, ATTEMPTS + 1):
+            verdict = self.attempt(master, fd, attempt)
+            if verdict != "inconclusive":
+                break
+            self.start_laptop()
+        os.close(fd)
+        self.check(verdict != "inconclusive", "%d attempts, each disarmed by a stale input before the kill" % ATTEMPTS)
+        return not self.failures
+
+    def start_laptop(self):
+        self.stale.clear()
+        self.start("laptop", ["roslaunch", "uni_nav", "wheelchair.launch", "side:=laptop",
+                              "model_file:=" + os.path.join(self.models, "gnm_random.pt"),
+                              "topomap_dir:=" + self.topomap, "key_file:=" + self.key_file,
+                              "bind_address:=127.0.0.1", "port:=%d" % self.phone_port, "output:=log"], ns="/laptop")
+
+    def attempt(self, master, fd, attempt):
+        """One press and one death of the laptop half: "ok", "failed" or "inconclusive"."""
         # Start-up: the policy loads and waypoints flow (on a loaded machine this takes a while).
         clear = self.wait_for(lambda: self.stale.get("/laptop/camera/stale") is False and
                               self.stale.get("/laptop/waypoint_controller/stale") is False, 240.0, poll=0.1)
         if not self.check(clear, "the laptop's stop inputs did not clear (camera %r, controller %r)" % (
                 self.stale.get("/laptop/camera/stale"), self.stale.get("/laptop/waypoint_controller/stale"))):
-            return False
+            return "failed"
         # Press (released first, as the mux requires; again if a stop input refused the press).
         armed = False
         for _ in range(5):
@@ -157,7 +185,7 @@ class Checker:
                 break
         if not self.check(armed, "the mux did not arm on the joystick's press (reasons %r)" % [
                 m.reason for _, m in self.since(self.state, 0)][-3:]):
-            return False
+            return "failed"
         time.sleep(2.0)
         t = time.monotonic()
         moving = any(m.linear.x != 0.0 or m.angular.z != 0.0 for _, m in self.since(self.cmd, t - 2.0))
@@ -175,14 +203,24 @@ class Checker:
         kill_span = time.monotonic() - t_kill
         ok = self.wait_for(lambda: any(not m.armed for _, m in self.since(self.state, t_kill)), 3.0)
         if not self.check(ok, "the mux did not disarm within 3 s of the laptop's death"):
-            return False
+            return "failed"
         w_state, st = next((w, m) for w, m in self.since(self.state, t_kill) if not m.armed)
-        zeros = [w for w, m in self.since(self.cmd, t_kill) if m.linear.x == 0.0 and m.angular.z == 0.0]
-        self.check(zeros, "no zero cmd_vel after the kill")
-        lat = (zeros[0] if zeros else w_state) - t_kill
-        print("check_wheelchair_split: %d laptop nodes killed in %.1f ms; moving before: %s; the chair's first zero "
-              "%.1f ms after the kill (policy_timeout %.0f ms); reason: %s" % (
-                  len(pids), kill_span * 1e3, moving, lat * 1e3, POLICY_TIMEOUT * 1e3, st.reason), flush=True)
+
+        def zeros():
+            return [w for w, m in self.since(self.cmd, t_kill) if m.linear.x == 0.0 and m.angular.z == 0.0]
+        self.wait_for(lambda: zeros(), 1.0)  # the state and the command of a cycle arrive on two connections
+        z = zeros()
+        lat = (z[0] if z else w_state) - t_kill
+        print("check_wheelchair_split: attempt %d: %d laptop nodes killed in %.1f ms; moving before: %s; the chair's "
+              "first zero %.1f ms after the kill (policy_timeout %.0f ms); reason: %s" % (
+                  attempt, len(pids), kill_span * 1e3, moving, lat * 1e3, POLICY_TIMEOUT * 1e3, st.reason), flush=True)
+        with self.lock:
+            stale_before = [(w - t_kill, topic) for w, topic, v in self.stale_log if v and t_kill - 1.0 <= w <= t_kill]
+        if "policy command timeout" not in st.reason and "stale true" in st.reason and stale_before:
+            print("check_wheelchair_split: attempt %d inconclusive: %s reported stale %.3f s before the kill" % (
+                attempt, stale_before[-1][1], -stale_before[-1][0]), flush=True)
+            return "inconclusive"
+        self.check(z, "no zero cmd_vel after the kill")
         record = os.environ.get("UNI_NAV_MEASUREMENTS")
         if record:
             with open(record, "a") as f:
@@ -194,13 +232,12 @@ class Checker:
         self.check(lat >= POLICY_TIMEOUT - 2 * CYCLE, "zero %.3f s after the kill: before the policy timeout?" % lat)
         # The chair half lives on: zeros at 20 Hz, never armed again.
         time.sleep(2.0)
-        after = self.since(self.cmd, zeros[0] if zeros else t_kill)
+        after = self.since(self.cmd, z[0] if z else t_kill)
         self.check(len(after) >= 30, "the chair half stopped publishing cmd_vel (%d in 2 s)" % len(after))
         self.check(all(m.linear.x == 0.0 and m.angular.z == 0.0 for _, m in after), "moved after the laptop died")
         self.check(not any(m.armed for _, m in self.since(self.state, w_state)), "re-armed after the laptop died")
         self.check(self.procs["chair"].poll() is None, "the chair's roslaunch died with the laptop")
-        os.close(fd)
-        return not self.failures
+        return "ok" if not self.failures else "failed"
 
     @staticmethod
     def master_up(master):

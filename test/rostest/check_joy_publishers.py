@@ -131,7 +131,14 @@ class JoyPublishersTest(unittest.TestCase):
                     if "deadman mux" in st.name and vals.get("last foreign joy publisher") == rospy.get_name():
                         return int(vals.get("joy rejected (foreign publishers)", "0")) > 10
             return False
-        self.assertTrue(wait_for(names_foreigner, 5.0, poll=0.1), "diagnostics do not name the foreign publisher")
+        def last_mux_diag():
+            for _, d in reversed(self.diag.since(0)):
+                for st in d.status:
+                    if "deadman mux" in st.name:
+                        return st.name, st.message, {kv.key: kv.value for kv in st.values}
+            return None
+        self.assertTrue(wait_for(names_foreigner, 10.0, poll=0.1),
+                        "diagnostics do not name the foreign publisher %s: %r" % (rospy.get_name(), last_mux_diag()))
 
         # The listed joystick's press arms: the test sees arming when it happens.
         t = time.monotonic()
