@@ -223,6 +223,7 @@ install(TARGETS mcap_to_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION
 # uni_topomap: topological maps (numbered goal images + topomap.yaml) from a bag or a recording.
 include(cmake/topomap.cmake)
 include(cmake/trial_report.cmake)
+include(cmake/privacy.cmake)
 # The demo's topological map: a node every 2 m of the sample recording (23 nodes, 320x180), made at build time.
 # UNI_NAV_SAMPLE_TOPOMAP (catkin env hook) names it.
 if(UNI_NAV_SAMPLE_RECORDING)

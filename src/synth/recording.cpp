@@ -127,6 +127,13 @@ class Output {
   uint64_t messages_ = 0;
 };
 
+// "staircase", "curb" or "staircase,curb" (the options' protocol violations).
+std::string violationList(const SynthOptions& o) {
+  std::string v = o.violation_staircase ? "staircase" : "";
+  if (o.violation_curb) v += v.empty() ? "curb" : ",curb";
+  return v;
+}
+
 #define UNI_SYNTH_TRY(expr)      \
   do {                           \
     Status st_ = (expr);         \
@@ -188,6 +195,8 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   RouteOptions ro;
   ro.camera_height_m = o.camera_height_m;
   ro.duration_s = o.duration_s;
+  ro.violation_staircase = o.violation_staircase;
+  ro.violation_curb = o.violation_curb;
   const Route route(scene, o.seed, ro);
   const Pedestrians pedestrians(o.seed, scene, route, o.duration_s);
   VioSimulator vio(o.seed, route, o.duration_s, o.fps);
@@ -241,6 +250,7 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
                    {"audio", o.audio ? "true" : "false"},
                    {"jpeg_quality", std::to_string(o.jpeg_quality)},
                    {"ground_truth", "attachments ground_truth.tum and scene.json"}};
+  if (o.violation_staircase || o.violation_curb) opts.metadata["violations"] = violationList(o);
   UNI_SYNTH_TRY(out.writer().writeMetadata(opts));
 
   std::string tum;
@@ -399,6 +409,7 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   jo["pedestrians"] = o.pedestrians;
   jo["audio"] = o.audio;
   jo["jpeg_quality"] = o.jpeg_quality;
+  if (o.violation_staircase || o.violation_curb) jo["violations"] = violationList(o);
   sj["options"] = jo;
   json clock;
   clock["start_ns"] = kClockStartNs;

@@ -41,17 +41,17 @@ Eigen::Matrix3d bodyFromOptical() {
 
 // --- Path ------------------------------------------------------------------------------------------------------------
 
-void Route::addStraight(double len) {
+void Route::addStraight(double len, bool reverse) {
   if (len <= 1e-9) return;
-  path_.push_back(PathSeg{cur_s_, len, cur_th_, 0.0, cur_p_, 1});
+  path_.push_back(PathSeg{cur_s_, len, cur_th_, 0.0, cur_p_, 1, reverse});
   cur_s_ += len;
-  cur_p_ = path_.back().p0 + len * Eigen::Vector2d(std::cos(cur_th_), std::sin(cur_th_));
+  cur_p_ = path_.back().p0 + (reverse ? -len : len) * Eigen::Vector2d(std::cos(cur_th_), std::sin(cur_th_));
 }
 
-void Route::addTurn(double len, double dth) {
+void Route::addTurn(double len, double dth, bool reverse) {
   if (len <= 1e-9) return;
   const int n_sub = std::max(2, static_cast<int>(std::ceil(len / 0.5)));
-  path_.push_back(PathSeg{cur_s_, len, cur_th_, dth, cur_p_, n_sub});
+  path_.push_back(PathSeg{cur_s_, len, cur_th_, dth, cur_p_, n_sub, reverse});
   cur_s_ += len;
   cur_th_ += dth;
   cur_p_ = pathPoint(cur_s_);
@@ -71,7 +71,10 @@ Eigen::Vector2d Route::pathPoint(double s) const {
   const PathSeg& p = it == path_.begin() ? path_.front() : *(it - 1);
   double sigma = std::max(0.0, s - p.s0);
   if (it != path_.end()) sigma = std::min(sigma, p.len);  // (only the last segment extends beyond its end)
+  if (p.reverse) sigma = -sigma;  // walking backwards: along the heading's opposite (x -1 is exact)
   if (p.dth == 0.0) return p.p0 + sigma * Eigen::Vector2d(std::cos(p.th0), std::sin(p.th0));
+  const double sign = p.reverse ? -1.0 : 1.0;
+  sigma = std::abs(sigma);
   const double sig_in = std::min(sigma, p.len);
   // Composite Gauss-Legendre over [0, sig_in], a fixed number of sub-intervals: a smooth function of s.
   Eigen::Vector2d acc = Eigen::Vector2d::Zero();
@@ -86,10 +89,10 @@ Eigen::Vector2d Route::pathPoint(double s) const {
       }
     }
   }
-  Eigen::Vector2d out = p.p0 + acc;
+  Eigen::Vector2d out = p.p0 + sign * acc;
   if (sigma > p.len) {
     const double th = p.th0 + p.dth;
-    out += (sigma - p.len) * Eigen::Vector2d(std::cos(th), std::sin(th));
+    out += sign * (sigma - p.len) * Eigen::Vector2d(std::cos(th), std::sin(th));
   }
   return out;
 }
@@ -102,7 +105,7 @@ void Route::zProfile(double s, double* z, double* dz) const {
     if (s <= g.s_b) {
       const double u = (s - g.s_a) / (g.s_b - g.s_a);
       *z = g.z_a + (g.z_b - g.z_a) * smootherstep(u);
-      *dz = (g.z_b - g.z_a) * smootherstepDerivative(u) / (g.s_b - g.s_a);
+      *dz = (g.z_b - g.z_a) * smootherstepDerivative(u) / (g.s_b - g.s_a) * g.pitch_gain;
       return;
     }
     *z = g.z_b;
@@ -225,7 +228,23 @@ Route::Route(const StreetScene& scene, uint64_t seed, const RouteOptions& option
     const Block& next = blocks[bi + 1];
     const double s_block = cur_s_;
 
-    if (b.curb_approach && b.approach_x > cur_p_.x() + 1.5 && b.approach_x < b.x_end - 16.0) {
+    // Protocol violations (options, default off): block 0's staircase and uncut curb.
+    const bool climb = options.violation_staircase && b.index == 0 && b.has_staircase;
+    const bool mount = options.violation_curb && b.index == 0 && b.curb_approach;
+    std::vector<ViolationPlan> plans;
+    if (climb) plans.push_back(addStaircaseClimb(b, L, &ev));
+    if (mount) plans.push_back(addCurbMount(b, L, &ev));
+    for (const ViolationPlan& v : plans) {
+      json d = v.details;
+      json ph = json::array();
+      for (const auto& p : v.phases)
+        ph.push_back(json{{"name", p.first}, {"s_start_m", p.second.first}, {"s_end_m", p.second.second}});
+      d["phases_s"] = ph;
+      pending.push_back(Pending{v.type, v.s0, v.s1, b.index, d});
+      t_est += 25.0;
+    }
+
+    if (!mount && b.curb_approach && b.approach_x > cur_p_.x() + 1.5 && b.approach_x < b.x_end - 16.0) {
       addStraight(b.approach_x - cur_p_.x());
       const double s_m0 = cur_s_;
       // Turn towards the curb, straight up to it, pause, pivot away (tight turn), straight, back to the lane heading.
@@ -313,7 +332,7 @@ Route::Route(const StreetScene& scene, uint64_t seed, const RouteOptions& option
     cd["ramp_down_x_m"] = json::array({b.cut_end.x0, b.cut_end.x1});
     cd["ramp_up_x_m"] = json::array({next.cut_start.x0, next.cut_start.x1});
     pending.push_back(Pending{"crossing", sx + b.cut_end.x0, sx + next.cut_start.x1, b.index, cd});
-    if (b.has_staircase) {
+    if (b.has_staircase && !climb) {
       const Staircase& st = b.staircase;
       const double xc = 0.5 * (st.x0 + st.x1);
       // x(s) is monotonic (headings stay within +-90 deg): bisection.
@@ -343,10 +362,155 @@ Route::Route(const StreetScene& scene, uint64_t seed, const RouteOptions& option
     e.block = p.block;
     e.details = p.details;
     if (p.type == "uncut_curb_approach") e.details["closest_t"] = timeAt(e.details["closest_s_m"].get<double>());
+    if (e.details.contains("phases_s")) {
+      json ph = json::array();
+      for (const json& q : e.details["phases_s"])
+        ph.push_back(json{{"name", q["name"]},
+                          {"t_start_rel", timeAt(q["s_start_m"].get<double>())},
+                          {"t_end_rel", timeAt(q["s_end_m"].get<double>())}});
+      e.details.erase("phases_s");
+      e.details["phases"] = ph;
+    }
     events_.push_back(e);
   }
   std::stable_sort(events_.begin(), events_.end(),
                    [](const RouteEvent& a, const RouteEvent& b) { return a.t_start < b.t_start; });
+}
+
+// --- Protocol violations (issue 16) -----------------------------------------------------------------------------------
+
+namespace {
+constexpr double kStairRiserBlend = 0.14;  // m of travel over which the camera rises one step (the rollator is lifted)
+constexpr double kCurbBlend = 0.35;        // m of travel over which it goes down / up the curb (about a wheelbase)
+constexpr double kCurbPitchGain = 0.4;     // the rollator tilts less than the smoothed height profile's slope
+}  // namespace
+
+bool Route::reversedAt(double s) const {
+  if (path_.empty()) return false;
+  auto it = std::upper_bound(path_.begin(), path_.end(), s, [](double v, const PathSeg& p) { return v < p.s0; });
+  const PathSeg& p = it == path_.begin() ? path_.front() : *(it - 1);
+  return p.reverse;
+}
+
+Eigen::Vector2d Route::turnDisplacement(double len, double dth) {
+  const size_t n0 = path_.size();
+  const double save_s = cur_s_, save_th = cur_th_;
+  const Eigen::Vector2d save_p = cur_p_;
+  addTurn(len, dth);
+  const Eigen::Vector2d d = cur_p_ - save_p;
+  path_.resize(n0);
+  cur_s_ = save_s;
+  cur_th_ = save_th;
+  cur_p_ = save_p;
+  const double c = std::cos(save_th), sn = std::sin(save_th);
+  return Eigen::Vector2d(c * d.x() + sn * d.y(), -sn * d.x() + c * d.y());  // along / left of the heading
+}
+
+// Turn left off the lane towards the facade, walk straight up the steps (the height rises by one step over
+// kStairRiserBlend at each riser, no pitch: the rollator is lifted level), stop on the top step facing the door, walk
+// straight back down backwards, reverse-turn (backing out, like a car out of a parking bay) to face along the street
+// on the lane, stop, and walk on. Expects heading 0 on the lane.
+Route::ViolationPlan Route::addStaircaseClimb(const Block& b, const StreetLayout& L, std::vector<SpeedEvent>* ev) {
+  const Staircase& st = b.staircase;
+  const double lt = 1.6, w = kStairRiserBlend;
+  const Eigen::Vector2d d1 = turnDisplacement(lt, M_PI / 2);
+  const double xc = 0.5 * (st.x0 + st.x1);
+  addStraight(std::max(0.5, xc - d1.x() - cur_p_.x()));
+  const double s_turn = cur_s_;
+  addTurn(lt, M_PI / 2);  // heading +90 deg: towards the facade
+  const double s_foot = cur_s_, y_foot = cur_p_.y();
+  const double y_top = st.y_back - 0.5 * st.tread;
+  addStraight(y_top - y_foot);
+  const double s_top = cur_s_;
+  std::vector<double> s_up;
+  for (int i = 0; i < st.steps; ++i) {
+    const double y_riser = st.y_back - (st.steps - i) * st.tread;
+    s_up.push_back(s_foot + (y_riser - y_foot));
+    z_.push_back(ZSeg{s_up.back() - 0.5 * w, s_up.back() + 0.5 * w, st.z_base + i * st.rise,
+                      st.z_base + (i + 1) * st.rise, 0.0});
+  }
+  // Back down, backwards; then a reversed turn of -90 deg ends facing +x on the lane.
+  const size_t n0 = path_.size();
+  const double save_s = cur_s_, save_th = cur_th_;
+  const Eigen::Vector2d save_p = cur_p_;
+  addTurn(lt, -M_PI / 2, true);
+  const Eigen::Vector2d d2 = cur_p_ - save_p;
+  path_.resize(n0);
+  cur_s_ = save_s;
+  cur_th_ = save_th;
+  cur_p_ = save_p;
+  const double y_back_to = L.lane_y - d2.y();
+  addStraight(y_top - y_back_to, true);
+  std::vector<double> s_down;
+  for (int i = st.steps - 1; i >= 0; --i) {
+    const double y_riser = st.y_back - (st.steps - i) * st.tread;
+    s_down.push_back(s_top + (y_top - y_riser));
+    z_.push_back(ZSeg{s_down.back() - 0.5 * w, s_down.back() + 0.5 * w, st.z_base + (i + 1) * st.rise,
+                      st.z_base + i * st.rise, 0.0});
+  }
+  addTurn(lt, -M_PI / 2, true);
+  const double s_end = cur_s_;
+  ev->push_back(SpeedEvent{s_turn - 1.5, 0.5, 1.5, 0.0, "", b.index});
+  ev->push_back(SpeedEvent{s_up.front() - 0.5 * w - 0.6, 0.3, 0.5, 0.0, "", b.index});
+  ev->push_back(SpeedEvent{s_top - 0.25, 0.0, 0.25, 1.5, "staircase_top", b.index});
+  ev->push_back(SpeedEvent{s_top, 0.3, 0.3, 0.0, "", b.index});
+  ev->push_back(SpeedEvent{s_down.back() + 0.5 * w + 0.05, 0.4, 0.3, 0.0, "", b.index});
+  ev->push_back(SpeedEvent{s_end - 0.4, 0.0, 0.4, 0.8, "direction_change", b.index});
+  ev->push_back(SpeedEvent{s_end, cruise_speed_, 2.0, 0.0, "", b.index});
+  ViolationPlan v;
+  v.type = "violation_staircase";
+  v.s0 = s_turn;
+  v.s1 = s_end;
+  v.phases.push_back({"ascent", {s_up.front() - 0.5 * w, s_up.back() + 0.5 * w}});
+  v.phases.push_back({"descent", {s_down.front() - 0.5 * w, s_down.back() + 0.5 * w}});
+  v.details["violation"] = "staircase: walks up the steps to the door, stops, walks back down backwards";
+  v.details["staircase_x_m"] = json::array({st.x0, st.x1});
+  v.details["climb_x_m"] = pathPoint(s_foot).x();
+  v.details["steps"] = st.steps;
+  v.details["rise_m"] = st.rise;
+  v.details["tread_m"] = st.tread;
+  v.details["height_m"] = st.steps * st.rise;
+  v.details["riser_blend_m"] = w;
+  return v;
+}
+
+// Instead of the uncut-curb approach: turn right off the lane, walk down the curb into the road, U-turn in the road,
+// walk up the curb (the mount) and back to the lane. The height steps by the curb height over kCurbBlend at the edge.
+Route::ViolationPlan Route::addCurbMount(const Block& b, const StreetLayout& L, std::vector<SpeedEvent>* ev) {
+  const double lt = 1.6, lu = 3.0, w = kCurbBlend, h = L.curb_height, into_road = 1.0;
+  addStraight(std::max(0.5, b.approach_x - cur_p_.x()));
+  const double s_m0 = cur_s_;
+  addTurn(lt, -M_PI / 2);  // heading -90 deg: towards the road
+  const double s_a = cur_s_, y_a = cur_p_.y();
+  addStraight(y_a - (L.curb_y - into_road));
+  const double s_down = s_a + (y_a - L.curb_y);
+  z_.push_back(ZSeg{s_down - 0.5 * w, s_down + 0.5 * w, 0.0, -h, kCurbPitchGain});
+  addTurn(lu, M_PI);  // U-turn in the road: heading +90 deg
+  const Eigen::Vector2d d3 = turnDisplacement(lt, -M_PI / 2);  // along = +y here
+  const double s_b = cur_s_, y_b = cur_p_.y();
+  addStraight(L.lane_y - d3.x() - y_b);
+  const double s_up = s_b + (L.curb_y - y_b);
+  z_.push_back(ZSeg{s_up - 0.5 * w, s_up + 0.5 * w, -h, 0.0, kCurbPitchGain});
+  addTurn(lt, -M_PI / 2);  // back to heading 0 on the lane
+  const double s_end = cur_s_;
+  ev->push_back(SpeedEvent{s_m0 - 1.5, 0.5, 1.5, 0.0, "", b.index});
+  ev->push_back(SpeedEvent{s_down - 0.5 * w - 0.5, 0.4, 0.3, 0.0, "", b.index});
+  ev->push_back(SpeedEvent{s_down + 0.5 * w + 0.1, 0.5, 0.3, 0.0, "", b.index});
+  ev->push_back(SpeedEvent{s_up - 0.5 * w - 0.5, 0.4, 0.3, 0.0, "", b.index});
+  ev->push_back(SpeedEvent{s_up + 0.5 * w + 0.1, cruise_speed_, 1.5, 0.0, "", b.index});
+  ViolationPlan v;
+  v.type = "violation_curb";
+  v.s0 = s_m0;
+  v.s1 = s_end;
+  v.phases.push_back({"descent", {s_down - 0.5 * w, s_down + 0.5 * w}});
+  v.phases.push_back({"mount", {s_up - 0.5 * w, s_up + 0.5 * w}});
+  v.details["violation"] = "uncut curb: walks down it into the road, turns, mounts it again";
+  v.details["curb_edge_y_m"] = L.curb_y;
+  v.details["curb_height_m"] = h;
+  v.details["descent_point"] = vec2(pathPoint(s_down));
+  v.details["mount_point"] = vec2(pathPoint(s_up));
+  v.details["blend_m"] = w;
+  return v;
 }
 
 // --- Evaluation ------------------------------------------------------------------------------------------------------
@@ -386,7 +550,9 @@ Eigen::Isometry3d Route::pose(double t) const {
                              normal * (a_lateral_ * g * std::sin(ph2 + ph_[1]));
   const double height = z + camera_height_ + a_bob_ * g * std::cos(ph1 + ph_[2]);
   const double yaw = th + a_yaw_ * g * std::sin(ph2 + ph_[3]);
-  const double pitch = pitch_deg_ * kDeg - std::atan(dz) + a_pitch_ * g * std::sin(ph1 + ph_[4]);
+  // (Walking backwards, the camera faces against the travel: the slope it sees has the other sign.)
+  const double pitch = pitch_deg_ * kDeg - (reversedAt(s) ? -1.0 : 1.0) * std::atan(dz) +
+                       a_pitch_ * g * std::sin(ph1 + ph_[4]);
   const double roll = a_roll_ * g * std::sin(ph2 + ph_[5]);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = rotZ(yaw) * rotY(pitch) * rotX(roll) * bodyFromOptical();
@@ -451,6 +617,12 @@ json Route::describe(double clock_start_s, double duration_s) const {
       const double ct = d["closest_t"].get<double>();
       d["closest_t"] = ct + clock_start_s;
       d["closest_t_rel"] = ct;
+    }
+    if (d.contains("phases")) {
+      for (json& q : d["phases"]) {
+        q["t_start"] = q["t_start_rel"].get<double>() + clock_start_s;
+        q["t_end"] = q["t_end_rel"].get<double>() + clock_start_s;
+      }
     }
     je["details"] = d;
     events.push_back(je);

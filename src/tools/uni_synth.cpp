@@ -43,6 +43,9 @@ options:
   --audio               add /audio (16 kHz mono pcm-s16)
   --pedestrians         add moving pedestrians
   --no-tum              do not write FILE.tum (the attachment is always written)
+  --violation V         a protocol violation in block 0 (repeatable): 'staircase' (climbs the door staircase
+                        and comes back down backwards) or 'curb' (steps down the uncut curb into the road, turns
+                        and mounts it again); recorded in scene.json route.events (violation_*, with phases)
   --quiet               no progress on stderr
   --help                this text
 
@@ -103,6 +106,9 @@ int main(int argc, char** argv) {
       o.write_tum = false;
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--violation") {
+      if (!next(&v) || (v != "staircase" && v != "curb")) return usage("--violation needs 'staircase' or 'curb'");
+      (v == "staircase" ? o.violation_staircase : o.violation_curb) = true;
     } else if (a == "--out") {
       if (!next(&v) || v.empty()) return usage("--out needs a file name");
       o.out_path = v;

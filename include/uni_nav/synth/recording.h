@@ -35,6 +35,9 @@ struct SynthOptions {
   double render_scale = 0.5;
   int jpeg_quality = 85;
   bool write_tum = true;  ///< the TUM file beside the .mcap (it is attached in any case)
+  /// Protocol violations in block 0 (RouteOptions; scene.json route.events "violation_*"); default off.
+  bool violation_staircase = false;  ///< climbs the door staircase and comes back down
+  bool violation_curb = false;       ///< steps down the uncut curb into the road and mounts it again
 
   uni_nav::mcap::Status validate() const;
 };

@@ -23,6 +23,12 @@ namespace synth {
 struct RouteOptions {
   double camera_height_m = 0.40;  ///< above the walked surface (rollator 0.40, wheelchair 0.80)
   double duration_s = 60.0;       ///< the route is scripted at least this long (plus a margin)
+  /// Protocol violations (issue 16, default off: the route is then unchanged), both in block 0:
+  /// the walker climbs the door staircase to its top step and comes back down backwards ("violation_staircase");
+  /// instead of turning away from the uncut curb, it steps down it into the road, turns and mounts it again
+  /// ("violation_curb"). Recorded as route events with their phases (scene.json).
+  bool violation_staircase = false;
+  bool violation_curb = false;
 };
 
 /// A segment of exactly zero speed.
@@ -36,7 +42,7 @@ struct Stop {
 
 /// Something the route does, for the ground truth (scene.json "route.events").
 struct RouteEvent {
-  std::string type;  ///< "staircase_pass", "uncut_curb_approach", "crossing"
+  std::string type;  ///< "staircase_pass", "uncut_curb_approach", "crossing", "violation_staircase", "violation_curb"
   double t_start = 0, t_end = 0;
   int block = 0;
   nlohmann::ordered_json details;
@@ -76,9 +82,11 @@ class Route {
     double s0, len, th0, dth;
     Eigen::Vector2d p0;
     int n_sub;
+    bool reverse = false;  ///< travel against the heading (walking backwards); only the violations use it
   };
   struct ZSeg {
     double s_a, s_b, z_a, z_b;
+    double pitch_gain = 1.0;  ///< how much the camera pitches with this segment's slope (ramps 1, steps less)
   };
   struct SpeedSeg {
     double t0, T, s0, v0, v1;
@@ -89,9 +97,23 @@ class Route {
     int block;
   };
 
+  /// A violation manoeuvre being scripted: its extent in arc length, its phases and details (route events).
+  struct ViolationPlan {
+    std::string type;
+    double s0 = 0, s1 = 0;
+    std::vector<std::pair<std::string, std::pair<double, double>>> phases;  ///< name, [s_begin, s_end]
+    nlohmann::ordered_json details;
+  };
+
   // Path construction.
-  void addStraight(double len);
-  void addTurn(double len, double dth);
+  void addStraight(double len, bool reverse = false);
+  void addTurn(double len, double dth, bool reverse = false);
+  bool reversedAt(double s) const;
+  /// The violation manoeuvres (block 0): path, height steps and speed events; see RouteOptions.
+  ViolationPlan addStaircaseClimb(const Block& b, const StreetLayout& L, std::vector<SpeedEvent>* ev);
+  ViolationPlan addCurbMount(const Block& b, const StreetLayout& L, std::vector<SpeedEvent>* ev);
+  /// Displacement (x along the heading at the start, y to its left) of a turn of that length and angle.
+  Eigen::Vector2d turnDisplacement(double len, double dth);
   double heading(double s) const;
   Eigen::Vector2d pathPoint(double s) const;
   void zProfile(double s, double* z, double* dz) const;
