@@ -82,6 +82,7 @@ catkin_add_env_hooks(50.uni_nav SHELLS sh DIRECTORY ${PROJECT_SOURCE_DIR}/script
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_policy_core uni_nav_policy
+            uni_nav_privacy uni_nav_audit
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs visualization_msgs
                  message_runtime
   DEPENDS EIGEN3)

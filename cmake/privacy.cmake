@@ -40,17 +40,22 @@ install(TARGETS uni_nav_privacy uni_nav_audit
 if(CATKIN_ENABLE_TESTING)
   # A real photograph with a face: scikit-image's astronaut (Debian python3-skimage, scripts/setup.sh --tests).
   set(UNI_NAV_FACE_PHOTO /usr/lib/python3/dist-packages/skimage/data/astronaut.png)
+  # TorchScript modules of the released EgoBlur models' signature (python3-torch), for the EgoBlur path.
+  set(UNI_NAV_EGOBLUR_TEST_MODELS ${CMAKE_BINARY_DIR}/egoblur_test_models)
+  add_test(NAME egoblur_test_models_generate COMMAND /usr/bin/python3
+           ${UNI_NAV_PRIVACY_ROOT}/test/privacy/make_egoblur_test_models.py ${UNI_NAV_EGOBLUR_TEST_MODELS})
+  set_tests_properties(egoblur_test_models_generate PROPERTIES FIXTURES_SETUP egoblur_test_models)
   catkin_add_gtest(privacy_test ${UNI_NAV_PRIVACY_ROOT}/test/unit/privacy_test.cpp)
   target_link_libraries(privacy_test uni_nav_privacy uni_nav_synth uni_nav_phone gtest_main)
-  set_tests_properties(_ctest_uni_nav_gtest_privacy_test PROPERTIES
-                       ENVIRONMENT "UNI_NAV_FACE_PHOTO=${UNI_NAV_FACE_PHOTO}" TIMEOUT 600)
+  set_tests_properties(_ctest_uni_nav_gtest_privacy_test PROPERTIES FIXTURES_REQUIRED egoblur_test_models TIMEOUT 600
+                       ENVIRONMENT "UNI_NAV_FACE_PHOTO=${UNI_NAV_FACE_PHOTO};UNI_NAV_EGOBLUR_TEST_MODELS=${UNI_NAV_EGOBLUR_TEST_MODELS}")
   # The tool end to end: the cascade path on the photograph in a recording, other channels compared with @mcap/core
   # (test/mcap/js/read_mcap.mjs), the EgoBlur path with TorchScript modules of the released models' signature built
   # here with python3-torch, the contact sheet, errors and usage.
   add_test(NAME uni_anonymize COMMAND /usr/bin/python3 ${UNI_NAV_PRIVACY_ROOT}/test/check_uni_anonymize.py
-           $<TARGET_FILE:uni_anonymize> $<TARGET_FILE:uni_synth> ${UNI_NAV_MCAP_JS} ${UNI_NAV_FACE_PHOTO}
+           $<TARGET_FILE:uni_anonymize> $<TARGET_FILE:uni_synth> ${UNI_NAV_MCAP_JS} ${UNI_NAV_EGOBLUR_TEST_MODELS}
            ${CMAKE_BINARY_DIR}/uni_anonymize_test)
-  set_tests_properties(uni_anonymize PROPERTIES TIMEOUT 600)
+  set_tests_properties(uni_anonymize PROPERTIES TIMEOUT 600 FIXTURES_REQUIRED egoblur_test_models)
   catkin_add_gtest(audit_test ${UNI_NAV_PRIVACY_ROOT}/test/unit/audit_test.cpp)
   target_link_libraries(audit_test uni_nav_audit gtest_main)
   # Synthetic recordings with a staircase climb, a curb mount and neither (uni_synth --violation), through the tool.
