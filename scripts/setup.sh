@@ -36,6 +36,7 @@ PACKAGES=(
   procps
   ros-robot-state-publisher  # the robot model's tf (wheelchair.launch, demo.launch)
   python3-matplotlib         # uni_trial_report's PNG plots
+  opencv-data                # uni_anonymize's fallback detectors (Haar cascades in /usr/share/opencv4)
 )
 # rviz (wheelchair.launch / demo.launch / inspect_recording.launch rviz:=true) pulls in Qt and OGRE: on request only.
 if [ "$with_rviz" = 1 ]; then PACKAGES+=(rviz); fi
@@ -46,6 +47,7 @@ if [ "$build_tests" = 1 ]; then
   command -v npm >/dev/null 2>&1 || PACKAGES+=(npm)
   PACKAGES+=(zstd)  # the recording round-trip test decompresses chunks itself
   PACKAGES+=(liburdfdom-tools)  # check_urdf, for the robot model test
+  PACKAGES+=(python3-skimage)  # a real photograph with a face (skimage/data/astronaut.png) for the anonymizer tests
 fi
 
 missing=()
