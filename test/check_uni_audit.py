@@ -8,7 +8,8 @@
    a stair candidate overlapping the ascent and one overlapping the descent, the curb recording curb candidates
    overlapping the descent and the mount, the clean one no candidate; JSON and Markdown reports, thumbnails (JPEG);
 3. usage and bad input: exit codes 64 and 2.
-Usage: check_uni_audit.py UNI_AUDIT UNI_SYNTH WORKDIR [SEED ...]   (several seeds: a measurement, prints a table)"""
+Usage: check_uni_audit.py UNI_AUDIT UNI_SYNTH WORKDIR [--duration S] [SEED ...]
+  (default 32 s, seed 1; several seeds and 60 s (the crossing with its curb-cut ramps included): a measurement)"""
 import json
 import os
 import shutil
@@ -17,7 +18,11 @@ import subprocess
 import sys
 
 tool, synth, work = sys.argv[1:4]
-seeds = [int(s) for s in sys.argv[4:]] or [1]
+rest = sys.argv[4:]
+duration = "32"
+if rest[:1] == ["--duration"]:
+    duration, rest = rest[1], rest[2:]
+seeds = [int(s) for s in rest] or [1]
 failures = []
 
 
@@ -83,7 +88,7 @@ def main():
         recs = {}
         for kind in ("clean", "staircase", "curb"):
             rec = os.path.join(work, "s%d_%s.mcap" % (seed, kind))
-            args = [synth, "--out", rec, "--seed", str(seed), "--duration", "32", "--width", "160", "--height", "90",
+            args = [synth, "--out", rec, "--seed", str(seed), "--duration", duration, "--width", "160", "--height", "90",
                     "--render-scale", "1", "--quiet"]
             if kind != "clean":
                 args += ["--violation", kind]
@@ -120,7 +125,7 @@ def main():
                   (tag, res["clean"]["candidates"]))
             rows.append((seed, source, (1 if up else 0) + (1 if down else 0) + (1 if cdown else 0) + (1 if cup else 0),
                          false_pos, true_pos))
-    print("seed  heights     recall (of 4 events)  false positives (3 recordings, 32 s each)")
+    print("seed  heights     recall (of 4 events)  false positives (3 recordings, %s s each)" % duration)
     for seed, source, found, fp, _ in rows:
         print("%4d  %-10s  %d / 4                  %d" % (seed, source, found, fp))
 

@@ -138,7 +138,7 @@ std::vector<Candidate> findStairCandidates(const std::vector<VerticalSample>& a,
         c.direction = sign > 0 ? "up" : "down";
         c.t_start = ta;
         c.t_end = tb;
-        c.t_key = ta;
+        c.t_key = std::max(a.front().t, ta - 1.0);  // just before: the steps in view
         c.score = 0.5 * clamp01(change / (2.0 * o.min_height_m)) + 0.5 * clamp01(n / 4.0);
         c.evidence["height_change_m"] = sign * change;
         c.evidence["impulses"] = n;
@@ -357,7 +357,8 @@ std::string AuditReport::toMarkdown() const {
         std::string v = it.value().dump();
         if (it.value().is_number_float()) {
           char b[32];
-          std::snprintf(b, sizeof(b), "%.3g", it.value().get<double>());
+          const double x = it.value().get<double>();
+          std::snprintf(b, sizeof(b), std::abs(x) >= 100.0 ? "%.2f" : "%.3g", x);
           v = b;
         }
         ev += (ev.empty() ? "" : ", ") + it.key() + " " + v;
@@ -409,8 +410,10 @@ Status writeThumbnail(recording::RecordingReader& rr, const Candidate& c, const 
   char text[128];
   std::snprintf(text, sizeof(text), "#%d %s %s  t=%.2f  score %.2f", c.index, c.type.c_str(), c.direction.c_str(), c.t_key,
                 c.score);
-  cv::putText(out, text, cv::Point(6, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-  cv::putText(out, text, cv::Point(6, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  const double fs = std::max(0.25, 0.5 * out.cols / 640.0);
+  const cv::Point at(4, std::max(10, static_cast<int>(36 * fs)));
+  cv::putText(out, text, at, cv::FONT_HERSHEY_SIMPLEX, fs, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+  cv::putText(out, text, at, cv::FONT_HERSHEY_SIMPLEX, fs, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   const std::string path = dir + "/" + name, partial = path + ".partial.jpg";
   if (!cv::imwrite(partial, out, {cv::IMWRITE_JPEG_QUALITY, 90}) || std::rename(partial.c_str(), path.c_str()) != 0)
     return Status(StatusCode::kIoError, path + ": cannot write");

@@ -20,7 +20,12 @@ void AttitudeFilter::update(const ImuPoint& p) {
   const double n = p.accel.norm();
   if (!ready_) {
     if (!(n > 1e-6)) return;
-    q_ = Eigen::Quaterniond::FromTwoVectors(p.accel / n, Eigen::Vector3d::UnitZ());
+    // The rotation taking the measured up direction to the world's z (no yaw).
+    const Eigen::Vector3d a = p.accel / n, axis = a.cross(Eigen::Vector3d::UnitZ());
+    const double s = axis.norm();
+    q_ = s > 1e-12 ? Eigen::Quaterniond(Eigen::AngleAxisd(std::atan2(s, a.z()), axis / s))
+                   : Eigen::Quaterniond(a.z() > 0 ? Eigen::Quaterniond::Identity()
+                                                  : Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())));
     ready_ = true;
     last_t_ = p.t;
     return;
@@ -172,10 +177,10 @@ StepProfile analyzeStepProfile(const float* depth, int width, int height, const 
   if (levels.size() < 3) return r;
   r.ground = true;
   r.ground_height = median({levels[0].h, levels[1].h, levels[2].h});
-  // Edges: between consecutive levelled bins (optionally skipping one bin that straddles a vertical face).
+  // Edges: between consecutive levelled bins (optionally skipping up to two bins that straddle a vertical face).
   double best = 0.0;
   for (size_t i = 0; i + 1 < levels.size(); ++i) {
-    for (size_t skip = 0; skip <= 1 && i + 1 + skip < levels.size(); ++skip) {
+    for (size_t skip = 0; skip <= 2 && i + 1 + skip < levels.size(); ++skip) {
       const Level& a = levels[i];
       const Level& b = levels[i + 1 + skip];
       if (b.d - a.d - o.bin_m > o.max_gap_m + 1e-9) continue;

@@ -346,7 +346,6 @@ class Anonymizer : public mcap::StreamVisitor {
                                      : dec->second->decode(it->data.data(), it->data.size(), &v);
     if (s) s = mcap::fromValue(v, &img);
     int w = 0, h = 0;
-    if (s) s = Status::ok();
     if (s) {
       const phone::Status js = phone::readJpegSize(img.data.data(), img.data.size(), &w, &h);
       if (!js.isOk()) s = Status(StatusCode::kInvalidRecord, "image is not a readable JPEG (format '" + img.format + "')");

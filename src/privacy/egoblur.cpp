@@ -3,6 +3,7 @@
 #include <ATen/Parallel.h>
 #include <torch/script.h>
 
+#include <cmath>
 #include <fstream>
 
 #include "uni_nav/privacy/detect.h"

@@ -198,6 +198,14 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   ro.violation_staircase = o.violation_staircase;
   ro.violation_curb = o.violation_curb;
   const Route route(scene, o.seed, ro);
+  for (const char* v : {"staircase", "curb"}) {
+    if (!(std::string(v) == "staircase" ? o.violation_staircase : o.violation_curb)) continue;
+    bool scripted = false;
+    for (const RouteEvent& e : route.events()) scripted = scripted || e.type == std::string("violation_") + v;
+    if (!scripted)
+      return Status(StatusCode::kInvalidArgument, std::string("seed ") + std::to_string(o.seed) + ": block 0 has no " +
+                                                      v + " for the requested violation (another seed has)");
+  }
   const Pedestrians pedestrians(o.seed, scene, route, o.duration_s);
   VioSimulator vio(o.seed, route, o.duration_s, o.fps);
   ImuSimulator imu(o.seed);

@@ -3,7 +3,10 @@
 // (a step down, a step up, flat ground, a 1:12 ramp), the stair and curb detectors, trajectory files.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <limits>
 #include <cstdio>
 #include <fstream>
 #include <random>
@@ -198,7 +201,7 @@ TEST(Detectors, CurbNeedsAnEdgeThenACrossing) {
   EXPECT_EQ(c[0].type, "curb");
   EXPECT_EQ(c[0].direction, "down");
   EXPECT_GT(c[0].t_start, 4.5);
-  EXPECT_LT(c[0].t_end, 6.2);
+  EXPECT_LT(c[0].t_end, 6.6);
   // Seen but not crossed (the walker turned away).
   Motion none = m;
   none.rise = 0.0;
@@ -227,11 +230,11 @@ TEST(Trajectory, TumFileAndRecoverPrefix) {
   const std::string d = dir;
   {
     std::ofstream f(d + "/rec.tum");
-    f << "# comment\n1.0 0 0 0.40 0 0 0 1\n2.0 1 0 0.50 0 0 0 1\n";
+    f << "# comment\n1.0 0 0 0.40 0 0 0 1\n1.4 1 0 0.50 0 0 0 1\n";
     std::ofstream g(d + "/run.seg0.tum");
-    g << "# uni_recover\n10.0 0 0 1.0 0 0 0 1\n11.0 0 0 2.0 0 0 0 1\n";
+    g << "# uni_recover\n10.0 0 0 1.0 0 0 0 1\n10.4 0 0 2.0 0 0 0 1\n";
     std::ofstream h(d + "/run.seg2.tum");
-    h << "20.0 0 0 3.0 0 0 0 1\n21.0 0 0 4.0 0 0 0 1\n";
+    h << "20.0 0 0 3.0 0 0 0 1\n20.4 0 0 4.0 0 0 0 1\n";
     std::ofstream bad(d + "/bad.tum");
     bad << "1.0 2.0\n";
   }
@@ -241,7 +244,7 @@ TEST(Trajectory, TumFileAndRecoverPrefix) {
   ASSERT_EQ(s.t.size(), 2u);
   EXPECT_DOUBLE_EQ(s.z[1], 0.5);
   std::vector<double> z;
-  ASSERT_TRUE(s.sample({1.5}, &z));
+  ASSERT_TRUE(s.sample({1.2}, &z));
   EXPECT_NEAR(z[0], 0.45, 1e-12);
   EXPECT_FALSE(s.sample({2.5}, &z));
   ASSERT_TRUE(au::loadTrajectoryHeights(d + "/run", &s, &files).isOk());

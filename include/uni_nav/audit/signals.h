@@ -95,7 +95,8 @@ struct StepProfile {
 /// point in a gravity-aligned frame of the camera (`up_optical`: the world's up in the camera optical frame, x right,
 /// y down, z forward; forward = the optical axis made horizontal), keeps the corridor ahead, and bins the heights by
 /// forward distance (median per bin). The nearest levelled bins give the ground; an edge is the place where two flat
-/// levels meet (or are separated by a gap of hidden ground) and their difference is the step.
+/// levels meet (up to two bins between them may straddle a vertical face, or hidden ground may separate them) and
+/// their difference is the step.
 StepProfile analyzeStepProfile(const float* depth, int width, int height, const DepthIntrinsics& K,
                                const Eigen::Vector3d& up_optical, const StepProfileOptions& options);
 
