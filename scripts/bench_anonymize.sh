@@ -7,7 +7,8 @@
 #   (default /tmp/uni_nav_bench_anonymize) once. Paths: the cascades on every frame; the cascades every 3rd frame
 #   (--detect-every 3 --hold 2 --max-gap 3); the EgoBlur path with the test module center_box.pt
 #   (test/privacy/make_egoblur_test_models.py: a box in every frame, so every frame is blurred and re-encoded; this
-#   times the C++ pipeline, NOT the real EgoBlur model, which is a Faster R-CNN). Medians of N runs (default 3).
+#   times the C++ pipeline, NOT the real EgoBlur model, which is a Faster R-CNN). Medians of N runs (default 3) of
+#   the wall time and of the CPU time (user + sys; /usr/bin/time, Debian package time).
 set -eo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 seconds=20
@@ -34,29 +35,31 @@ fi
 [ -f "$dir/models/center_box.pt" ] || /usr/bin/python3 "$here/test/privacy/make_egoblur_test_models.py" "$dir/models" >/dev/null
 frames=$(( $(printf '%.0f' "$(echo "$seconds * 30" | bc)") ))
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
+# Wall time and CPU time (user + sys: what the frames cost when the machine is shared); medians.
 timeit() {  # label, command...
   local label="$1"; shift
-  local ts=()
+  local ws=() cs=()
   for _ in $(seq "$repeat"); do
-    local t0 t1
-    t0=$(date +%s.%N)
-    "$@" >/dev/null 2>&1 || { echo "[bench] $label failed: $*" >&2; exit 1; }
-    t1=$(date +%s.%N)
-    ts+=("$(echo "$t1 - $t0" | bc)")
+    /usr/bin/time -f "%e %U %S" -o "$dir/time.txt" "$@" >/dev/null 2>&1 || { echo "[bench] $label failed: $*" >&2; exit 1; }
+    read -r e u s < "$dir/time.txt"
+    ws+=("$e")
+    cs+=("$(echo "$u + $s" | bc)")
   done
-  local m
-  m=$(printf '%s\n' "${ts[@]}" | median)
-  printf '%-44s %8.2f s  %8.1f frames/s\n' "$label" "$m" "$(echo "$frames / $m" | bc -l)"
-  echo "$m"
+  local w c
+  w=$(printf '%s\n' "${ws[@]}" | median)
+  c=$(printf '%s\n' "${cs[@]}" | median)
+  printf '%-44s wall %7.2f s (%6.1f frames/s)   cpu %7.2f s (%6.1f frames per cpu-s)\n' "$label" "$w" \
+    "$(echo "$frames / $w" | bc -l)" "$c" "$(echo "$frames / $c" | bc -l)" >&2
+  echo "$c"
 }
 echo "[bench] $frames RGB frames at 1280x720, median of $repeat runs, $(nproc) cores"
-base=$(timeit "baseline: uni_mcap validate" "$bin/uni_mcap" validate "$rec" --quiet | tee /dev/stderr | tail -1)
+base=$(timeit "baseline: uni_mcap validate" "$bin/uni_mcap" validate "$rec" --quiet)
 out="$dir/out.mcap"
-c1=$(timeit "cascades, every frame" "$bin/uni_anonymize" "$rec" "$out" --quiet | tee /dev/stderr | tail -1)
+c1=$(timeit "cascades, every frame" "$bin/uni_anonymize" "$rec" "$out" --quiet)
 c3=$(timeit "cascades, every 3rd frame" "$bin/uni_anonymize" "$rec" "$out" --quiet --detect-every 3 --hold 2 \
-  --max-gap 3 | tee /dev/stderr | tail -1)
+  --max-gap 3)
 eb=$(timeit "EgoBlur path (test module, all re-encoded)" "$bin/uni_anonymize" "$rec" "$out" --quiet \
-  --face-model "$dir/models/center_box.pt" --no-plates | tee /dev/stderr | tail -1)
-echo "[bench] ratios to the baseline (reading alone): cascades $(echo "$c1 / $base" | bc -l | cut -c1-5)x," \
+  --face-model "$dir/models/center_box.pt" --no-plates --threads 1)
+echo "[bench] cpu time against the baseline (reading alone): cascades $(echo "$c1 / $base" | bc -l | cut -c1-5)x," \
   "every 3rd $(echo "$c3 / $base" | bc -l | cut -c1-5)x, EgoBlur path $(echo "$eb / $base" | bc -l | cut -c1-5)x"
 rm -f "$out"

@@ -44,38 +44,28 @@ def read_mcap(path):
     return json.loads(p.stdout)
 
 
+def varint(data, pos):
+    v, shift = 0, 0
+    while True:
+        b = data[pos]
+        pos += 1
+        v |= (b & 0x7F) << shift
+        shift += 7
+        if not b & 0x80:
+            return v, pos
+
+
 def protobuf_fields(data):
     """Top-level fields of a protobuf message: {number: [bytes or int]}."""
     out, pos = {}, 0
     while pos < len(data):
-        key, shift = 0, 0
-        while True:
-            b = data[pos]
-            pos += 1
-            key |= (b & 0x7F) << shift
-            shift += 7
-            if not b & 0x80:
-                break
+        key, pos = varint(data, pos)
         num, wire = key >> 3, key & 7
         if wire == 0:
-            v, shift = 0, 0
-            while True:
-                b = data[pos]
-                pos += 1
-                v |= (b & 0x7F) << shift
-                shift += 7
-                if not b & 0x80:
-                    break
+            v, pos = varint(data, pos)
             out.setdefault(num, []).append(v)
         elif wire == 2:
-            n, shift = 0, 0
-            while True:
-                b = data[pos]
-                pos += 1
-                n |= (b & 0x7F) << shift
-                shift += 7
-                if not b & 0x80:
-                    break
+            n, pos = varint(data, pos)
             out.setdefault(num, []).append(bytes(data[pos:pos + n]))
             pos += n
         elif wire == 1:

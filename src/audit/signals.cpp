@@ -4,16 +4,18 @@
 #include <cmath>
 #include <deque>
 
+#include "uni_nav/recording/reader.h"
+
 namespace uni_nav {
 namespace audit {
 
 Eigen::Matrix3d bodyFromOptical() {
-  Eigen::Matrix3d r;
-  // Columns: the optical axes in body coordinates (x right = -y_body, y down = -z_body, z forward = x_body).
-  r << 0, 0, 1,  //
-      -1, 0, 0,  //
-      0, -1, 0;
-  return r;
+  // The recording library's convention (recording::cameraPoses): the optical pose of an identity body pose.
+  recording::Pose identity, body, optical;
+  identity.orientation = {0.0, 0.0, 0.0, 1.0};
+  recording::cameraPoses(identity, recording::AxisConvention::kRep103, &body, &optical);
+  const auto& q = optical.orientation;
+  return Eigen::Quaterniond(q.w, q.x, q.y, q.z).normalized().toRotationMatrix();
 }
 
 void AttitudeFilter::update(const ImuPoint& p) {

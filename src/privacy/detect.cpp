@@ -151,6 +151,10 @@ Status TrackOptions::validate() const {
   return problems("tracking options", p);
 }
 
+namespace {
+constexpr double kMergeIou = 0.3;
+}  // namespace
+
 TemporalBoxes::TemporalBoxes(const TrackOptions& options, int w, int h) : o_(options), width_(w), height_(h) {}
 
 int TemporalBoxes::lookahead() const { return std::max(o_.hold_frames, o_.max_gap_frames); }
@@ -228,7 +232,28 @@ std::vector<BlurBox> TemporalBoxes::boxesFor(int64_t f) const {
       }
     }
   }
-  return out;
+  // One box per object: overlapping boxes of a class (a detection, its holds, the interpolations of every pair of
+  // hits around the frame) merge into their union, which keeps the strongest origin (detected, interpolated, held).
+  std::stable_sort(out.begin(), out.end(), [](const BlurBox& x, const BlurBox& y) {
+    auto rank = [](BlurBox::Origin o) { return o == BlurBox::kDetected ? 0 : o == BlurBox::kInterpolated ? 1 : 2; };
+    return rank(x.origin) < rank(y.origin);
+  });
+  std::vector<BlurBox> merged;
+  for (const BlurBox& b : out) {
+    bool joined = false;
+    for (BlurBox& m : merged) {
+      if (m.cls != b.cls) continue;
+      const double inter = (m.rect & b.rect).area();
+      const double uni = m.rect.area() + b.rect.area() - inter;
+      if (uni > 0 && inter / uni >= kMergeIou) {
+        m.rect |= b.rect;
+        joined = true;
+        break;
+      }
+    }
+    if (!joined) merged.push_back(b);
+  }
+  return merged;
 }
 
 void TemporalBoxes::forgetBefore(int64_t frame) {

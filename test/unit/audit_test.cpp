@@ -124,6 +124,13 @@ TEST(Signals, HeightFromVerticalAccelerationAlone) {
   for (size_t k : imp) EXPECT_TRUE(a[k].t > 1.9 && a[k].t < 5.6) << a[k].t;
 }
 
+TEST(DepthProfile, OpticalAxesInTheBody) {
+  const Eigen::Matrix3d R = au::bodyFromOptical();
+  EXPECT_LT((R * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitX()).norm(), 1e-12);  // forward
+  EXPECT_LT((R * Eigen::Vector3d::UnitX() + Eigen::Vector3d::UnitY()).norm(), 1e-12);  // right = -left
+  EXPECT_LT((R * Eigen::Vector3d::UnitY() + Eigen::Vector3d::UnitZ()).norm(), 1e-12);  // down = -up
+}
+
 TEST(DepthProfile, StepDownStepUpFlatAndRamp) {
   au::DepthIntrinsics K;
   Eigen::Vector3d up;
@@ -147,10 +154,11 @@ TEST(DepthProfile, StepDownStepUpFlatAndRamp) {
   p = au::analyzeStepProfile(d.data(), 256, 192, K, up, o);
   ASSERT_TRUE(p.ground);
   EXPECT_LT(std::abs(p.step_m), 0.01);
+  // (A ramp's levels differ by its slope over the span between them: below the curb threshold, 7 cm.)
   d = castGround(0.40, 8.0, 0.9, 0.0, true, -1.0 / 12.0, &K, &up);
   p = au::analyzeStepProfile(d.data(), 256, 192, K, up, o);
-  EXPECT_LT(std::abs(p.step_m), 0.04);
-  // With the camera's tilt wrong by 10 degrees the step still reads as a step, the flat ground not as one.
+  EXPECT_LT(std::abs(p.step_m), 0.05);
+  EXPECT_LT(std::abs(p.step_m), au::CurbOptions{}.min_step_m);
 }
 
 TEST(Detectors, StairsNeedImpulsesAndAHeightChange) {

@@ -257,8 +257,10 @@ TEST(Boxes, MarginHoldAndGapFilling) {
   ASSERT_EQ(b2.size(), 1u);
   EXPECT_EQ(b2[0].origin, pv::BlurBox::kInterpolated);
   EXPECT_EQ(b2[0].rect, cv::Rect(46, 16, 48, 48));
-  // Frame 1: held from 0 and interpolated.
-  EXPECT_EQ(at(1).size(), 2u);
+  // Frame 1: held from 0 and interpolated (x 26), merged into their union.
+  ASSERT_EQ(at(1).size(), 1u);
+  EXPECT_EQ(at(1)[0].rect, cv::Rect(6, 16, 68, 48));
+  EXPECT_EQ(at(1)[0].origin, pv::BlurBox::kInterpolated);
   // Frame 20 alone: held one frame either side, nothing two frames away (no partner within the gap).
   EXPECT_EQ(at(19).size(), 1u);
   EXPECT_EQ(at(21).size(), 1u);
@@ -479,7 +481,8 @@ std::vector<std::pair<cv::Mat, cv::Mat>> compareRecordings(const std::string& a,
   const Recorded in = readAll(a), out = readAll(b);
   EXPECT_EQ(in.schemas.size(), out.schemas.size());
   for (const auto& s : in.schemas) {
-    ASSERT_TRUE(out.schemas.count(s.first)) << "schema " << s.first;
+    EXPECT_TRUE(out.schemas.count(s.first)) << "schema " << s.first;
+    if (!out.schemas.count(s.first)) continue;
     const mc::Schema& t = out.schemas.at(s.first);
     EXPECT_EQ(t.name, s.second.name);
     EXPECT_EQ(t.encoding, s.second.encoding);
@@ -487,7 +490,8 @@ std::vector<std::pair<cv::Mat, cv::Mat>> compareRecordings(const std::string& a,
   }
   EXPECT_EQ(in.channels.size(), out.channels.size());
   for (const auto& c : in.channels) {
-    ASSERT_TRUE(out.channels.count(c.first));
+    EXPECT_TRUE(out.channels.count(c.first));
+    if (!out.channels.count(c.first)) continue;
     const mc::Channel& t = out.channels.at(c.first);
     EXPECT_EQ(t.topic, c.second.topic);
     EXPECT_EQ(t.message_encoding, c.second.message_encoding);

@@ -118,7 +118,8 @@ class TemporalBoxes {
   int lookahead() const;
   /// Frames must come in order (each index once); `ran` is false for frames the detectors skipped.
   void add(int64_t frame, std::vector<Detection> detections, bool ran);
-  /// What to blur in `frame` (earlier frames may be forgotten after: forgetBefore()).
+  /// What to blur in `frame` (earlier frames may be forgotten after: forgetBefore()). Boxes of one class that overlap
+  /// (IoU >= 0.3) are merged into their union: one box per object.
   std::vector<BlurBox> boxesFor(int64_t frame) const;
   void forgetBefore(int64_t frame);
   void setImageSize(int width, int height);
