@@ -20,7 +20,7 @@ import sys
 import numpy as np
 from PIL import Image
 
-tool, synth, js, models, work = sys.argv[1:6]
+tool, synth, js, models, work = (os.path.abspath(a) for a in sys.argv[1:6])
 failures = []
 
 

@@ -610,7 +610,7 @@ Status anonymizeRecording(const std::string& in, const std::string& out, const A
   opts["margin_px"] = o.track.margin_px;
   opts["hold_frames"] = o.track.hold_frames;
   opts["max_gap_frames"] = o.track.max_gap_frames;
-  opts["match_iou"] = o.track.match_iou;
+  opts["match_distance"] = o.track.match_distance;
   opts["blur"] = o.blur.ellipse ? "ellipse" : "box";
   opts["blur_strength"] = o.blur.strength;
   opts["jpeg_quality"] = r->output_quality;

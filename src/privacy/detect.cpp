@@ -147,7 +147,7 @@ Status TrackOptions::validate() const {
   if (margin_px < 0 || margin_px > 1000) p.push_back("margin_px must be in [0, 1000]");
   if (hold_frames < 0 || hold_frames > 300) p.push_back("hold_frames must be in [0, 300]");
   if (max_gap_frames < 0 || max_gap_frames > 300) p.push_back("max_gap_frames must be in [0, 300]");
-  if (!(match_iou >= 0.0 && match_iou <= 1.0)) p.push_back("match_iou must be in [0, 1]");
+  if (!(match_distance >= 0.0 && match_distance <= 20.0)) p.push_back("match_distance must be in [0, 20] box sizes");
   return problems("tracking options", p);
 }
 
@@ -213,13 +213,17 @@ std::vector<BlurBox> TemporalBoxes::boxesFor(int64_t f) const {
       const double w = static_cast<double>(f - a->first) / static_cast<double>(b->first - a->first);
       for (const Detection& da : a->second) {
         const Detection* best = nullptr;
-        float best_iou = static_cast<float>(o_.match_iou);
+        double best_d = 0.0;
+        const double size_a = std::max(da.width(), da.height());
         for (const Detection& db : b->second) {
           if (db.cls != da.cls) continue;
-          const float v = iou(da, db);
-          if (v >= best_iou && (!best || v > best_iou)) {
+          const double size_b = std::max(db.width(), db.height());
+          if (!(size_a > 0 && size_b > 0) || size_a > 2.0 * size_b || size_b > 2.0 * size_a) continue;
+          const double d = std::hypot(0.5 * (db.x0 + db.x1 - da.x0 - da.x1), 0.5 * (db.y0 + db.y1 - da.y0 - da.y1)) /
+                           std::max(size_a, size_b);
+          if (d <= o_.match_distance && (!best || d < best_d)) {
             best = &db;
-            best_iou = v;
+            best_d = d;
           }
         }
         if (!best) continue;

@@ -87,8 +87,9 @@ class EgoBlurDetector : public Detector {
     j["detector"] = "egoblur";
     j["class"] = className(cls_);
     j["model_file"] = o_.model_file;
-    j["score_threshold"] = o_.score_threshold;
-    j["nms_iou"] = o_.nms_iou;
+    // (float thresholds, as the models' scores are; written with the digits they were given)
+    j["score_threshold"] = std::round(o_.score_threshold * 1e6) / 1e6;
+    j["nms_iou"] = std::round(o_.nms_iou * 1e6) / 1e6;
     j["scale_denom"] = o_.scale_denom;
     j["input"] = "uint8 3xHxW BGR, not normalised";
     return j;

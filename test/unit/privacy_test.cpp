@@ -415,17 +415,17 @@ mc::CompressedImage decodeImage(const Recorded& r, const mc::Message& m, const m
 }
 
 // Where the photograph goes in frame f (1280x720), and its face there.
-cv::Rect photoRect(int f) { return cv::Rect(100 + 12 * f, 220, 360, 360); }
+cv::Rect photoRect(int f) { return cv::Rect(100 + 8 * f, 220, 480, 480); }
 cv::Rect faceRect(int f) {
   const cv::Rect p = photoRect(f);
-  const double k = 360.0 / 512.0;
+  const double k = 480.0 / 512.0;
   return cv::Rect(p.x + static_cast<int>(kPhotoFace.x * k), p.y + static_cast<int>(kPhotoFace.y * k),
                   static_cast<int>(kPhotoFace.width * k), static_cast<int>(kPhotoFace.height * k));
 }
 // A blue frame (the blue_patch model's target) around a checkerboard, frames 4..24.
 cv::Rect patchRect(int f) { return cv::Rect(800 + 5 * f, 120, 120, 90); }
 
-// A 1 s uni_synth recording (1280x720) whose RGB frames 0..19 carry the photograph (moving 12 px a frame) and frames
+// A 1 s uni_synth recording (1280x720) whose RGB frames 0..19 carry the photograph (480x480, moving 8 px a frame) and frames
 // 4..24 the blue-framed checkerboard, re-encoded at quality 90; every other record copied.
 std::string makeFaceRecording() {
   const std::string base = tmpDir() + "/base.mcap", out = tmpDir() + "/faces.mcap";
@@ -437,7 +437,7 @@ std::string makeFaceRecording() {
   EXPECT_TRUE(uni_nav::synth::writeRecording(so).isOk());
   const Recorded in = readAll(base);
   cv::Mat photo;
-  cv::resize(facePhoto(), photo, cv::Size(360, 360), 0, 0, cv::INTER_AREA);
+  cv::resize(facePhoto(), photo, cv::Size(480, 480), 0, 0, cv::INTER_AREA);
   mc::Writer w;
   mc::WriterOptions wo;
   EXPECT_TRUE(w.open(out, wo).isOk());

@@ -96,10 +96,11 @@ struct TrackOptions {
   double margin = 0.15;   ///< each box grows by this fraction of its width / height on every side
   int margin_px = 4;      ///< and by at least this many pixels
   int hold_frames = 3;    ///< a detection is also blurred this many frames before and after it
-  /// Two detections of one class at most this many frames apart that overlap (after the margin, IoU >= match_iou)
-  /// are one object: the frames between get the linearly interpolated box (a missed detection is still blurred).
+  /// Two detections of one class at most this many frames apart that are near each other (their centres at most
+  /// match_distance box sizes apart, sizes within a factor 2; the nearest wins) are one object: the frames between
+  /// get the linearly interpolated box (a missed detection is still blurred).
   int max_gap_frames = 8;
-  double match_iou = 0.05;
+  double match_distance = 2.0;
 
   Status validate() const;
 };
