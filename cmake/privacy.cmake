@@ -53,7 +53,7 @@ if(CATKIN_ENABLE_TESTING)
   # (test/mcap/js/read_mcap.mjs), the EgoBlur path with TorchScript modules of the released models' signature built
   # here with python3-torch, the contact sheet, errors and usage.
   add_test(NAME uni_anonymize COMMAND /usr/bin/python3 ${UNI_NAV_PRIVACY_ROOT}/test/check_uni_anonymize.py
-           $<TARGET_FILE:uni_anonymize> $<TARGET_FILE:uni_synth> ${UNI_NAV_MCAP_JS} ${UNI_NAV_EGOBLUR_TEST_MODELS}
+           $<TARGET_FILE:uni_anonymize> $<TARGET_FILE:uni_synth> ${UNI_NAV_PRIVACY_ROOT}/test/mcap/js ${UNI_NAV_EGOBLUR_TEST_MODELS}
            ${CMAKE_BINARY_DIR}/uni_anonymize_test)
   set_tests_properties(uni_anonymize PROPERTIES TIMEOUT 600 FIXTURES_REQUIRED egoblur_test_models)
   catkin_add_gtest(audit_test ${UNI_NAV_PRIVACY_ROOT}/test/unit/audit_test.cpp)
