@@ -217,12 +217,10 @@ target_link_libraries(uni_predict uni_nav_policy uni_nav_recording uni_nav_ros $
 add_dependencies(uni_predict ${PROJECT_NAME}_generate_messages_cpp)
 install(TARGETS uni_predict uni_policy_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-add_executable(mcap_to_bag src/tools/mcap_to_bag.cpp)
-target_link_libraries(mcap_to_bag uni_nav_ros uni_nav_mcap ${catkin_LIBRARIES})
-install(TARGETS mcap_to_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # uni_topomap: topological maps (numbered goal images + topomap.yaml) from a bag or a recording.
 include(cmake/topomap.cmake)
 include(cmake/trial_report.cmake)
+include(cmake/training_data.cmake)  # mcap_to_bag, training bags, uni_export, uni_dataset_report
 # The demo's topological map: a node every 2 m of the sample recording (23 nodes, 320x180), made at build time.
 # UNI_NAV_SAMPLE_TOPOMAP (catkin env hook) names it.
 if(UNI_NAV_SAMPLE_RECORDING)

@@ -53,3 +53,7 @@ frames:                     # frame names of the outputs (ROS side)
   depth_optical: depth_optical    # depth, confidence and depth_calibration (same pose as camera_optical)
   imu: imu                  # IMU samples, camera body axes
   gps: gps                  # LocationFix
+  base: base_link           # training bags: base frame on the ground below the camera (REP-105), x = heading, z up
+
+mount:                      # how the phone was carried
+  camera_height: 0.40       # m above the ground (0.40 rollator, 0.80 wheelchair holder): training bags' base frame

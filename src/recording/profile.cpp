@@ -224,7 +224,8 @@ void parseFrames(YamlReader& r, const YAML::Node& node, FrameNames* f) {
                                                                     {"camera_optical", &f->camera_optical},
                                                                     {"depth_optical", &f->depth_optical},
                                                                     {"imu", &f->imu},
-                                                                    {"gps", &f->gps}};
+                                                                    {"gps", &f->gps},
+                                                                    {"base", &f->base}};
   std::vector<std::string> known;
   for (const auto& kv : fields) known.push_back(kv.first);
   if (!r.mapping(node, "frames", known) || node.IsNull()) return;
@@ -237,7 +238,7 @@ Status parseDocument(const YAML::Node& root, const std::string& origin, Recordin
   YamlReader r(origin);
   RecordingProfile p;  // streams empty: only the listed ones are read
   p.name.clear();
-  if (!r.mapping(root, "", {"name", "streams", "frames"})) return r.status();
+  if (!r.mapping(root, "", {"name", "streams", "frames", "mount"})) return r.status();
   if (root.IsNull() || !root["streams"]) {
     r.fail(root, "", "'streams' is required");
     return r.status();
@@ -251,6 +252,10 @@ Status parseDocument(const YAML::Node& root, const std::string& origin, Recordin
     }
   }
   if (root["frames"]) parseFrames(r, root["frames"], &p.frames);
+  if (const YAML::Node mount = root["mount"]) {
+    if (r.mapping(mount, "mount", {"camera_height"}) && !mount.IsNull() && mount["camera_height"])
+      r.number(mount["camera_height"], "mount.camera_height", &p.mount.camera_height);
+  }
   if (!r.ok()) return r.status();
   Status v = p.validate();
   if (!v.isOk()) {
@@ -323,10 +328,13 @@ Status RecordingProfile::validate() const {
       {"camera_optical", &frames.camera_optical},
       {"depth_optical", &frames.depth_optical},
       {"imu", &frames.imu},
-      {"gps", &frames.gps}};
+      {"gps", &frames.gps},
+      {"base", &frames.base}};
   for (const auto& f : frame_fields) {
     if (f.second->empty()) return bad(std::string("frames.") + f.first + ": must not be empty");
   }
+  if (!std::isfinite(mount.camera_height) || mount.camera_height <= 0.0 || mount.camera_height > 3.0)
+    return bad("mount.camera_height: must be in (0, 3] m, got " + std::to_string(mount.camera_height));
   std::map<std::string, Stream> owner;
   for (Stream s : allStreams()) {
     for (const std::string& topic : source(s).topics) {

@@ -1,34 +1,27 @@
 // mcap_to_bag: convert an MCAP recording (ros1, Foxglove protobuf or JSON channels) into a ROS 1 bag with standard
-// message types and the recording's times. `mcap_to_bag --help`.
-#include <rosbag/bag.h>
-#include <unistd.h>
-
-#include <algorithm>
-#include <cinttypes>
+// message types and the recording's times; with --trajectory, training bags (the recording's images with the metric
+// trajectory as nav_msgs/Odometry). `mcap_to_bag --help`. The work is done by the library (uni_nav/ros/mcap_to_bag.h,
+// uni_nav/ros/training_bag.h); this file parses the arguments.
 #include <cmath>
 #include <cstdio>
-#include <cstring>
+#include <cstdlib>
 #include <map>
-#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include "uni_nav/mcap/reader.h"
-#include "uni_nav/recording/profile.h"
-#include "uni_nav/recording/reader.h"
-#include "uni_nav/ros/mcap_conversion.h"
-#include "uni_nav/ros/recording_conversion.h"
+#include "uni_nav/ros/mcap_to_bag.h"
+#include "uni_nav/ros/training_bag.h"
 
 using namespace uni_nav;
-using mcap::Status;
 
 namespace {
 
 const char* kUsage = R"(mcap_to_bag: convert an MCAP recording into a ROS 1 bag
 
 usage: mcap_to_bag IN.mcap OUT.bag [options]
+       mcap_to_bag IN.mcap OUT_DIR --trajectory PREFIX|FILE.tum [training bag options]
 
 options:
   --compression lz4|bz2|none   bag chunk compression (default lz4)
@@ -55,19 +48,29 @@ FrameTransform -> tf2_msgs/TFMessage (/tf_static latched), LocationFix -> sensor
 RawAudio -> uni_nav/RawAudio, IMU (JSON or protobuf) -> sensor_msgs/Imu, in protobuf or JSON encoding. Channels
 without a conversion are skipped and listed at the end. Damaged inputs (truncated, bad CRC) convert every complete
 message; what was lost is reported. The bag is written as OUT.bag.partial and renamed when complete.
-Exit status: 0 ok (also for a damaged input that converted), 1 failure, 2 input unreadable, 64 usage.
+
+Training bags (--trajectory): per accepted segment of the metric trajectory (a recovery PREFIX with
+PREFIX.report.json + PREFIX.seg<N>.tum, or a plain TUM such as uni_synth's rec.tum), OUT_DIR/<outing>_seg<N>.bag
+(_part<k> where the trajectory has gaps) with the original JPEGs (/camera/rgb/image_raw/compressed + camera_info)
+and, at each image's capture time, nav_msgs/Odometry of the trajectory (/odom: odom -> base_link, linear position,
+slerp rotation between its samples) in a REP-105 base frame on the ground below the camera, /tf (odom -> base_link
+-> camera), /tf_static and /uni_nav/training_bag (latched JSON: recording, outing, segment, time range). Images
+outside accepted segments are left out and counted; OUT_DIR/<outing>.training_bags.json lists the bags.
+docs/training-data.md.
+  --trajectory PREFIX|FILE.tum the recovery output (or a TUM file) of IN.mcap
+  --outing NAME                bag names' prefix (default: IN's file name without .mcap)
+  --camera-height M            camera above the ground, m (default: the profile's mount.camera_height, 0.40)
+  --stamp-tolerance S          a trajectory stamp must be an image's capture time within S (default 0.001)
+  --max-gap S                  trajectory samples further apart are a gap: a new bag (default 0.5)
+  also --compression, --chunk-size, --profile (not none), --quiet
+
+Exit status: 0 ok (also for a damaged input that converted), 1 failure, 2 input unreadable (with --trajectory
+also: no accepted segment, a trajectory that is not this recording's), 64 usage.
 )";
 
-bool parseTime(const std::string& s, uint64_t* t) {
-  char* end = nullptr;
-  if (s.size() > 2 && s.compare(s.size() - 2, 2, "ns") == 0) {
-    *t = std::strtoull(s.c_str(), &end, 10);
-    return end == s.c_str() + s.size() - 2;
-  }
-  const double v = std::strtod(s.c_str(), &end);
-  if (*end != '\0' || !(v >= 0) || !std::isfinite(v)) return false;
-  *t = static_cast<uint64_t>(std::llround(v * 1e9));
-  return true;
+int usageError(const std::string& what) {
+  std::fprintf(stderr, "mcap_to_bag: %s\n(mcap_to_bag --help)\n", what.c_str());
+  return 64;
 }
 
 std::set<std::string> splitList(const std::string& s) {
@@ -79,18 +82,27 @@ std::set<std::string> splitList(const std::string& s) {
   return out;
 }
 
-struct TopicStats {
-  std::string mcap_type, ros_type;
-  uint64_t in = 0, out = 0, failed = 0;
-  std::string first_error;
-};
+bool parseNumber(const std::string& s, double* out) {
+  char* end = nullptr;
+  *out = std::strtod(s.c_str(), &end);
+  return !s.empty() && *end == '\0' && std::isfinite(*out);
+}
+
+int report(ConversionFailure failure, const std::string& error, const std::string& summary) {
+  if (failure != ConversionFailure::kNone) {
+    std::fprintf(stderr, "mcap_to_bag: %s\n", error.c_str());
+    return exitCode(failure);
+  }
+  std::fputs(summary.c_str(), stdout);
+  return 0;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   std::vector<std::string> pos;
   std::map<std::string, std::string> opt;
-  bool quiet = false;
+  bool quiet = false, decode_rgb = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -100,15 +112,13 @@ int main(int argc, char** argv) {
     if (a == "--quiet") {
       quiet = true;
     } else if (a == "--decode-rgb") {
-      opt["decode-rgb"] = "1";
+      decode_rgb = true;
     } else if (a.rfind("--", 0) == 0) {
       static const std::set<std::string> known = {"compression", "chunk-size", "topics", "exclude", "start", "end",
-                                                  "stamps", "profile"};
+                                                  "stamps", "profile", "trajectory", "outing", "camera-height",
+                                                  "stamp-tolerance", "max-gap"};
       const std::string name = a.substr(2);
-      if (!known.count(name) || i + 1 >= argc) {
-        std::fprintf(stderr, "mcap_to_bag: unknown option or missing value: %s\n(mcap_to_bag --help)\n", a.c_str());
-        return 64;
-      }
+      if (!known.count(name) || i + 1 >= argc) return usageError("unknown option or missing value: " + a);
       opt[name] = argv[++i];
     } else {
       pos.push_back(a);
@@ -118,284 +128,53 @@ int main(int argc, char** argv) {
     std::fputs(kUsage, stderr);
     return 64;
   }
-  const std::string in = pos[0], out = pos[1];
   rosbag::compression::CompressionType compression = rosbag::compression::LZ4;
-  if (opt.count("compression")) {
-    const std::string c = opt["compression"];
-    if (c == "lz4") compression = rosbag::compression::LZ4;
-    else if (c == "bz2") compression = rosbag::compression::BZ2;
-    else if (c == "none") compression = rosbag::compression::Uncompressed;
-    else {
-      std::fprintf(stderr, "mcap_to_bag: --compression must be lz4, bz2 or none\n");
-      return 64;
-    }
-  }
+  if (opt.count("compression") && !parseBagCompression(opt["compression"], &compression))
+    return usageError("--compression must be lz4, bz2 or none");
   uint32_t chunk_size = 768 * 1024;
   if (opt.count("chunk-size")) chunk_size = static_cast<uint32_t>(std::strtoul(opt["chunk-size"].c_str(), nullptr, 10));
-  mcap::ReadMessageOptions ro;
-  if (opt.count("topics")) ro.topics = splitList(opt["topics"]);
-  const std::set<std::string> exclude = opt.count("exclude") ? splitList(opt["exclude"]) : std::set<std::string>{};
-  if (opt.count("start") && !parseTime(opt["start"], &ro.start)) {
-    std::fprintf(stderr, "mcap_to_bag: bad --start\n");
-    return 64;
-  }
-  if (opt.count("end") && !parseTime(opt["end"], &ro.end)) {
-    std::fprintf(stderr, "mcap_to_bag: bad --end\n");
-    return 64;
-  }
-  const bool header_stamps = opt.count("stamps") && opt["stamps"] == "header";
-  if (opt.count("stamps") && opt["stamps"] != "header" && opt["stamps"] != "log") {
-    std::fprintf(stderr, "mcap_to_bag: --stamps must be log or header\n");
-    return 64;
-  }
+  const std::string profile = opt.count("profile") ? opt["profile"] : "auto";
 
-  std::unique_ptr<mcap::FileSource> src;
-  Status s = mcap::FileSource::open(in, &src);
-  if (!s) {
-    std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe().c_str());
-    return 2;
+  if (opt.count("trajectory")) {
+    for (const char* other : {"topics", "exclude", "start", "end", "stamps"})
+      if (opt.count(other)) return usageError(std::string("--") + other + " does not apply with --trajectory");
+    if (decode_rgb) return usageError("--decode-rgb does not apply with --trajectory");
+    TrainingBagOptions o;
+    o.recording = pos[0];
+    o.out_dir = pos[1];
+    o.trajectory = opt["trajectory"];
+    if (opt.count("outing")) o.outing = opt["outing"];
+    o.profile = profile;
+    o.compression = compression;
+    o.chunk_size = chunk_size;
+    o.quiet = quiet;
+    const std::pair<const char*, double*> numbers[] = {
+        {"camera-height", &o.camera_height}, {"stamp-tolerance", &o.stamp_tolerance}, {"max-gap", &o.max_gap}};
+    for (const auto& n : numbers)
+      if (opt.count(n.first) && !parseNumber(opt[n.first], n.second))
+        return usageError(std::string("--") + n.first + " needs a number");
+    const TrainingBagResult r = writeTrainingBags(o);
+    return report(r.failure, r.error, r.summary);
   }
-  mcap::IndexedReader reader;
-  s = reader.open(*src);
-  if (!s) {
-    std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe(in).c_str());
-    return 2;
-  }
-  const mcap::Summary& sum = reader.summary();
-  if (!sum.scan_status.isOk())
-    std::fprintf(stderr, "mcap_to_bag: %s is damaged; converting every complete message: %s\n", in.c_str(),
-                 sum.scan_status.describe().c_str());
+  for (const char* only : {"outing", "camera-height", "stamp-tolerance", "max-gap"})
+    if (opt.count(only)) return usageError(std::string("--") + only + " needs --trajectory");
 
-  // Recording mode: the profile's streams through the recording reader, the other channels generically.
-  const std::string profile_arg = opt.count("profile") ? opt["profile"] : "auto";
-  recording::RecordingProfile profile = recording::defaultProfile();
-  if (profile_arg != "auto" && profile_arg != "default" && profile_arg != "none") {
-    s = recording::loadProfile(profile_arg, &profile);
-    if (!s) {
-      std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe().c_str());
-      return 64;
-    }
-  }
-  recording::RecordingReader rec;
-  std::set<uint16_t> stream_channels;
-  std::set<recording::Stream> selected_streams;
-  bool recording_mode = false;
-  if (profile_arg != "none") {
-    s = rec.open(*src, profile);
-    if (!s) {
-      std::fprintf(stderr, "mcap_to_bag: %s\n", s.describe(in).c_str());
-      return 2;
-    }
-    // auto: a phone recording is recognised by its RGB stream; an explicit profile needs any of its streams.
-    recording_mode = profile_arg == "auto" ? rec.binding(recording::Stream::kRgb) != nullptr : !rec.bindings().empty();
-    if (!recording_mode && profile_arg != "auto")
-      std::fprintf(stderr, "mcap_to_bag: no stream of profile '%s' found in %s; converting channels one by one\n",
-                   profile.name.c_str(), in.c_str());
-    if (recording_mode)
-      for (const auto& b : rec.bindings()) {
-        // --topics / --exclude select streams by their source topic.
-        if ((!ro.topics.empty() && !ro.topics.count(b.topic)) || exclude.count(b.topic)) continue;
-        stream_channels.insert(b.channel_ids.begin(), b.channel_ids.end());
-        selected_streams.insert(b.stream);
-      }
-  }
-
-  // One converter per channel; skipped channels with their reason.
-  std::map<uint16_t, std::unique_ptr<ChannelConverter>> converters;
-  std::vector<std::string> skipped;
-  std::map<std::string, TopicStats> stats;
-  for (const auto& kv : sum.channels) {
-    const mcap::Channel& c = kv.second;
-    if (!ro.topics.empty() && !ro.topics.count(c.topic)) continue;
-    if (exclude.count(c.topic)) continue;
-    if (stream_channels.count(c.id)) continue;  // converted as a recording stream
-    const auto sc = sum.schemas.find(c.schema_id);
-    const mcap::Schema* schema = sc == sum.schemas.end() ? nullptr : &sc->second;
-    std::unique_ptr<ChannelConverter> conv;
-    Status cs = ChannelConverter::create(c, schema, &conv);
-    if (!cs) {
-      skipped.push_back(c.topic + " [" + c.message_encoding + "/" + (schema ? schema->name : "no schema") + "]: " +
-                        cs.message);
-      continue;
-    }
-    TopicStats& st = stats[c.topic];
-    st.mcap_type = schema ? schema->name : "";
-    st.ros_type = conv->rosType();
-    converters[c.id] = std::move(conv);
-  }
-  if (!ro.topics.empty())
-    for (const auto& t : ro.topics) {
-      bool found = false;
-      for (const auto& kv : sum.channels) found = found || kv.second.topic == t;
-      if (!found) std::fprintf(stderr, "mcap_to_bag: no channel with topic '%s'\n", t.c_str());
-    }
-  // Read only channels that convert.
-  std::set<std::string> wanted;
-  for (const auto& kv : converters) wanted.insert(sum.channels.at(kv.first).topic);
-  ro.topics = wanted;
-
-  const std::string partial = out + ".partial";
-  rosbag::Bag bag;
-  try {
-    bag.open(partial, rosbag::bagmode::Write);
-    bag.setCompression(compression);
-    bag.setChunkThreshold(chunk_size);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "mcap_to_bag: cannot write %s: %s\n", partial.c_str(), e.what());
-    return 1;
-  }
-
-  const uint64_t t0 = sum.statistics.message_start_time, t1 = sum.statistics.message_end_time;
-  const bool tty = isatty(STDERR_FILENO);
-  int last_pct = -1;
-  uint64_t written = 0;
-  std::vector<Status> problems;
-  std::string failure;
-  topic_tools::ShapeShifter shape;
-  auto progress = [&](uint64_t log_time, int pass) {
-    if (quiet || t1 <= t0) return;
-    const int pct = static_cast<int>(100.0 * (log_time - std::min(log_time, t0)) / (t1 - t0));
-    if (pct == last_pct || (!tty && pct % 10 != 0)) return;
-    last_pct = pct;
-    if (tty)
-      std::fprintf(stderr, "\r[%-50s] %3d%% pass %d, %" PRIu64 " messages", std::string(pct / 2, '#').c_str(), pct,
-                   pass, written);
-    else
-      std::fprintf(stderr, "mcap_to_bag: pass %d %3d%% (%" PRIu64 " messages)\n", pass, pct, written);
-  };
-  auto write_one = [&](const std::string& topic, const ros::Time& stamp, const topic_tools::ShapeShifter& msg,
-                       bool latched, const std::string& callerid) {
-    auto header = boost::make_shared<ros::M_string>();
-    (*header)["topic"] = topic;
-    (*header)["type"] = msg.getDataType();
-    (*header)["md5sum"] = msg.getMD5Sum();
-    (*header)["message_definition"] = msg.getMessageDefinition();
-    (*header)["callerid"] = callerid.empty() ? std::string("/mcap_to_bag") : callerid;
-    (*header)["latching"] = latched ? "1" : "0";
-    bag.write(topic, stamp, msg, header);
-  };
-
-  if (recording_mode && !selected_streams.empty()) {
-    RecordingToRos to_ros(profile, RecordingTopics{}.absolute(), opt.count("decode-rgb") > 0);
-    recording::ReadOptions rro;
-    rro.streams = selected_streams;
-    rro.start = ro.start;
-    rro.end = ro.end;
-    std::vector<RosOutput> outs;
-    bool wrote_static = false;
-    std::map<std::string, std::string> stream_source;
-    for (const auto& b : rec.bindings()) stream_source[recording::streamName(b.stream)] = b.topic;
-    try {
-      s = rec.read(
-          rro,
-          [&](const recording::Sample& smp) {
-            if (!wrote_static) {
-              // Calibrations from before --start are delivered first: the static tf stays inside the range.
-              const RosOutput st = to_ros.staticTransforms(toRosTime(std::max(smp.log_time, ro.start)));
-              write_one(st.topic, st.time, st.message, true, "");
-              wrote_static = true;
-            }
-            outs.clear();
-            const Status cs = to_ros.convert(smp, &outs);
-            TopicStats& in_st = stats[std::string("[") + recording::streamName(smp.stream) + "] " + smp.topic];
-            in_st.mcap_type = "stream " + std::string(recording::streamName(smp.stream));
-            ++in_st.in;
-            if (!cs) {
-              if (in_st.failed++ == 0) in_st.first_error = cs.describe();
-              return true;
-            }
-            for (const RosOutput& o : outs) {
-              write_one(o.topic, o.time, o.message, o.latched, "");
-              TopicStats& out_st = stats[o.topic];
-              out_st.ros_type = o.message.getDataType();
-              ++out_st.out;
-              ++written;
-            }
-            in_st.ros_type = outs.empty() ? "(with the images)" : "";
-            progress(smp.log_time, 1);
-            return true;
-          },
-          [&](const Status& p) { problems.push_back(p); });
-    } catch (const std::exception& e) {
-      failure = std::string("writing the bag failed: ") + e.what();
-    }
-    for (const auto& k : rec.skippedChannels())
-      if (!converters.count(k.channel_id) && !stream_channels.count(k.channel_id) &&
-          k.reason.find("no stream") == std::string::npos)
-        skipped.push_back(k.topic + ": " + k.reason);
-  }
-
-  last_pct = -1;
-  if (!wanted.empty() && failure.empty()) {
-    s = reader.readMessages(
-        ro,
-        [&](const mcap::Message& m, const mcap::Channel& c, const mcap::Schema*) {
-          TopicStats& st = stats[c.topic];
-          ++st.in;
-          const ChannelConverter& conv = *converters.at(c.id);
-          ros::Time stamp = toRosTime(m.log_time);
-          ros::Time header_stamp = stamp;
-          Status cs = conv.convert(m, &shape, &header_stamp);
-          if (!cs) {
-            if (st.failed++ == 0) st.first_error = cs.describe();
-            return true;
-          }
-          if (header_stamps && !header_stamp.isZero()) stamp = header_stamp;
-          try {
-            write_one(c.topic, stamp, shape, conv.latching(), conv.callerid());
-          } catch (const std::exception& e) {
-            failure = std::string("writing the bag failed: ") + e.what();
-            return false;
-          }
-          ++st.out;
-          ++written;
-          progress(m.log_time, recording_mode ? 2 : 1);
-          return true;
-        },
-        [&](const Status& p) { problems.push_back(p); });
-  }
-  if (!quiet && tty) std::fprintf(stderr, "\n");
-  try {
-    bag.close();
-  } catch (const std::exception& e) {
-    failure = std::string("closing the bag failed: ") + e.what();
-  }
-  if (!failure.empty() || !s) {
-    std::fprintf(stderr, "mcap_to_bag: %s\n", failure.empty() ? s.describe(in).c_str() : failure.c_str());
-    std::remove(partial.c_str());
-    return 1;
-  }
-  if (std::rename(partial.c_str(), out.c_str()) != 0) {
-    std::fprintf(stderr, "mcap_to_bag: cannot rename %s to %s\n", partial.c_str(), out.c_str());
-    return 1;
-  }
-
-  std::printf("%s -> %s: %" PRIu64 " messages on %zu topics\n", in.c_str(), out.c_str(), written, stats.size());
-  if (written == 0 && (opt.count("start") || opt.count("end")) && reader.summary().has_statistics) {
-    const auto& st = reader.summary().statistics;
-    std::fprintf(stderr,
-                 "mcap_to_bag: warning: no message in the time range; the recording spans %.9f .. %.9f s on its "
-                 "clock (--start/--end are times on that clock, not offsets from its start)\n",
-                 st.message_start_time * 1e-9, st.message_end_time * 1e-9);
-  }
-  std::printf("  %-36s %-28s %-30s %9s %9s\n", "topic", "MCAP schema", "ROS type", "in", "written");
-  uint64_t failed = 0;
-  for (const auto& kv : stats) {
-    std::printf("  %-36s %-28s %-30s %9" PRIu64 " %9" PRIu64 "\n", kv.first.c_str(), kv.second.mcap_type.c_str(),
-                kv.second.ros_type.c_str(), kv.second.in, kv.second.out);
-    if (kv.second.failed) {
-      std::printf("    %" PRIu64 " messages did not convert, first: %s\n", kv.second.failed, kv.second.first_error.c_str());
-      failed += kv.second.failed;
-    }
-  }
-  if (!skipped.empty()) {
-    std::printf("skipped channels (%zu):\n", skipped.size());
-    for (const auto& k : skipped) std::printf("  %s\n", k.c_str());
-  }
-  if (!problems.empty() || !sum.scan_status.isOk()) {
-    std::printf("input damage:\n");
-    if (!sum.scan_status.isOk()) std::printf("  %s\n", sum.scan_status.describe(in).c_str());
-    for (const auto& p : problems) std::printf("  %s\n", p.describe(in).c_str());
-  }
-  return 0;
+  McapToBagOptions o;
+  o.input = pos[0];
+  o.output = pos[1];
+  o.compression = compression;
+  o.chunk_size = chunk_size;
+  if (opt.count("topics")) o.topics = splitList(opt["topics"]);
+  if (opt.count("exclude")) o.exclude = splitList(opt["exclude"]);
+  if (opt.count("start") && !parseTimeArgument(opt["start"], &o.start)) return usageError("bad --start");
+  if (opt.count("end") && !parseTimeArgument(opt["end"], &o.end)) return usageError("bad --end");
+  o.time_range_given = opt.count("start") || opt.count("end");
+  if (opt.count("stamps") && opt["stamps"] != "header" && opt["stamps"] != "log")
+    return usageError("--stamps must be log or header");
+  o.header_stamps = opt.count("stamps") && opt["stamps"] == "header";
+  o.profile = profile;
+  o.decode_rgb = decode_rgb;
+  o.quiet = quiet;
+  const McapToBagResult r = convertMcapToBag(o);
+  return report(r.failure, r.error, r.summary);
 }

@@ -67,6 +67,8 @@ void expectSameProfile(const RecordingProfile& a, const RecordingProfile& b) {
   EXPECT_EQ(a.frames.depth_optical, b.frames.depth_optical);
   EXPECT_EQ(a.frames.imu, b.frames.imu);
   EXPECT_EQ(a.frames.gps, b.frames.gps);
+  EXPECT_EQ(a.frames.base, b.frames.base);
+  EXPECT_EQ(a.mount.camera_height, b.mount.camera_height);
 }
 
 TEST(Profile, DefaultsAreTheDocumentedOnes) {
@@ -92,6 +94,8 @@ TEST(Profile, DefaultsAreTheDocumentedOnes) {
   EXPECT_EQ(p.frames.camera_optical, "camera_optical");
   EXPECT_EQ(p.frames.depth_optical, "depth_optical");
   EXPECT_EQ(p.frames.imu, "imu");
+  EXPECT_EQ(p.frames.base, "base_link");
+  EXPECT_EQ(p.mount.camera_height, 0.40);
   for (Stream s : allStreams()) {
     Stream back;
     ASSERT_TRUE(parseStreamName(streamName(s), &back));
@@ -174,6 +178,10 @@ TEST(Profile, ErrorsNameTheKey) {
       {"streams:\n  rgb: {topics: [/x]\n", "YAML error"},
       {"- just\n- a list\n", "expected a mapping"},
       {"streams:\n  rgb:\n    topics: [[/x]]\n", "streams.rgb.topics[0]: expected a string"},
+      {"streams:\n  rgb:\n    topics: [/x]\nmount:\n  camera_hieght: 0.4\n", "mount.camera_hieght: unknown key"},
+      {"streams:\n  rgb:\n    topics: [/x]\nmount:\n  camera_height: high\n", "mount.camera_height: expected a number"},
+      {"streams:\n  rgb:\n    topics: [/x]\nmount:\n  camera_height: 0\n", "mount.camera_height: must be in (0, 3]"},
+      {"streams:\n  rgb:\n    topics: [/x]\nframes:\n  base: ''\n", "frames.base: must not be empty"},
   };
   for (const Case& c : cases) {
     RecordingProfile p;

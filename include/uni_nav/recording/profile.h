@@ -100,6 +100,16 @@ struct FrameNames {
   std::string depth_optical = "depth_optical";    ///< depth image frame (registered to the RGB camera)
   std::string imu = "imu";                        ///< IMU: the camera body axes (x forward, y left, z up)
   std::string gps = "gps";                        ///< LocationFix frame
+  /// REP-105 base frame on the ground below the camera, x = the viewing direction made horizontal, z up (training
+  /// bags: nav_msgs/Odometry child frame, /tf parent of `camera`)
+  std::string base = "base_link";
+};
+
+/// How the phone was carried.
+struct MountOptions {
+  /// m: the camera above the ground (0.40 on the rollator, 0.80 in the wheelchair's holder): where training bags put
+  /// the base frame; in (0, 3].
+  double camera_height = 0.40;
 };
 
 struct RecordingProfile {
@@ -109,13 +119,14 @@ struct RecordingProfile {
   PoseOptions pose;
   ImuOptions imu;
   FrameNames frames;
+  MountOptions mount;
 
   const StreamSource& source(Stream s) const { return streams[static_cast<size_t>(s)]; }
   StreamSource& source(Stream s) { return streams[static_cast<size_t>(s)]; }
 
   /// kInvalidArgument naming the option: ranges (0 <= min_range < max_range, finite), scale >= 0,
   /// min_confidence in [0, 255], confidence_max_dt in [0, 1] s, linear_acceleration_scale finite and non-zero,
-  /// non-empty frame names, non-empty topics, a topic listed by two streams.
+  /// non-empty frame names, non-empty topics, a topic listed by two streams, mount.camera_height in (0, 3] m.
   Status validate() const;
 };
 
