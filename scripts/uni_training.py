@@ -356,14 +356,21 @@ def runs_of(mask):
     return np.split(idx, breaks)
 
 
-def stops(positions, rate_hz=RATE_HZ, speed=STOP_SPEED_MPS, min_s=STOP_MIN_S):
-    """Stops: runs of consecutive steps slower than `speed`, lasting at least `min_s` -> durations (s) and the frame
-    index where each starts."""
-    s = steps(positions) * rate_hz
+def speeds(positions, stamps_ns):
+    """2-D speed of each step (m/s), from the steps and the stamps' differences (N-1,)."""
+    dt = np.diff(np.asarray(stamps_ns, dtype=np.int64)) * 1e-9
+    return steps(positions) / np.maximum(dt, 1e-9)
+
+
+def stops(positions, stamps_ns, speed=STOP_SPEED_MPS, min_s=STOP_MIN_S):
+    """Stops: runs of consecutive steps slower than `speed` (m/s), lasting at least `min_s` -> list of (duration s,
+    index of the frame where it starts)."""
+    v = speeds(positions, stamps_ns)
+    dt = np.diff(np.asarray(stamps_ns, dtype=np.int64)) * 1e-9
     out = []
-    for r in runs_of(s < speed):
-        dur = len(r) / rate_hz
-        if dur >= min_s:
+    for r in runs_of(v < speed):
+        dur = float(dt[r].sum())
+        if dur >= min_s - 1e-9:
             out.append((dur, int(r[0])))
     return out
 

@@ -29,10 +29,11 @@ import rosbag
 import yaml
 from PIL import Image
 
-synth, m2b, scripts, work = sys.argv[1:5]
-uni_mcap = sys.argv[5] if len(sys.argv) > 5 else None
-export_tool = os.path.join(scripts, "uni_export")
-report_tool = os.path.join(scripts, "uni_dataset_report")
+synth, m2b, scripts, work = (os.path.abspath(a) for a in sys.argv[1:5])
+uni_mcap = os.path.abspath(sys.argv[5]) if len(sys.argv) > 5 else None
+# Run with this interpreter (Debian's python3 with numpy, Pillow, rosbag), not whatever "python3" PATH finds first.
+export_tool = [sys.executable, os.path.join(scripts, "uni_export")]
+report_tool = [sys.executable, os.path.join(scripts, "uni_dataset_report")]
 failures = []
 HEIGHT = 0.40
 
@@ -193,13 +194,14 @@ t0 = stA[0]
 
 
 def sel4(lo, hi):
-    """Ground-truth rows at ~4 Hz (every 2nd or 3rd frame at 10 fps) with lo <= t - t0 < hi (seconds)."""
-    idx = [k for k in range(len(stA)) if lo <= (stA[k] - t0) * 1e-9 < hi]
-    out, last = [], None
-    for k in idx:
-        if last is None or stA[k] - stA[last] >= 0.25e9 - 1:
+    """Ground-truth rows at 4 Hz as a recovery selects its frames: for each tick lo, lo + 0.25, ... < hi (seconds
+    since the start) the frame nearest to it (at 10 fps every 2nd or 3rd frame)."""
+    rel = (stA - t0) * 1e-9
+    out = []
+    for tick in np.arange(lo, hi - 1e-9, 0.25):
+        k = int(np.argmin(np.abs(rel - tick)))
+        if not out or k != out[-1]:
             out.append(k)
-            last = k
     return out
 
 
@@ -277,7 +279,7 @@ def load_export(out, name="uni"):
     return meta, splits
 
 
-p = run([export_tool, "out1", "recA.mcap", "recB.mcap", "recC.mcap", "--test-outings", "recB",
+p = run(export_tool + ["out1", "recA.mcap", "recB.mcap", "recC.mcap", "--test-outings", "recB",
          "--mcap-to-bag", m2b, "--quiet"])
 check(not os.path.exists("out1.partial"), "no out1.partial left")
 if check(os.path.isdir("out1"), "uni_export wrote out1"):
@@ -341,7 +343,7 @@ if check(os.path.isdir("out1"), "uni_export wrote out1"):
           "metric_waypoint_spacing %.4f = mean moving step %.4f" % (spacing, steps[steps >= 0.05].mean()))
 
 # From the training bags (the PREFIX's): names from the bags, the gap splits segment 2, outing from the bag.
-run([export_tool, "out_bags", "bags_prefix", "--test-fraction", "0", "--image-size", "96x72", "--quiet"])
+run(export_tool + ["out_bags", "bags_prefix", "--test-fraction", "0", "--image-size", "96x72", "--quiet"])
 if check(os.path.isdir("out_bags"), "export from training bags"):
     meta, splits = load_export("out_bags")
     names = sorted(t["name"] for t in meta["trajectories"])
@@ -356,7 +358,7 @@ if check(os.path.isdir("out_bags"), "export from training bags"):
 # Seeded fraction: reproducible, no outing on both sides.
 for seed in (1, 2):
     for k in (1, 2):
-        run([export_tool, "frac_%d_%d" % (seed, k), "recA.mcap", "recB.mcap", "recC.mcap", "--test-fraction", "0.34",
+        run(export_tool + ["frac_%d_%d" % (seed, k), "recA.mcap", "recB.mcap", "recC.mcap", "--test-fraction", "0.34",
              "--seed", seed, "--mcap-to-bag", m2b, "--quiet"])
 splits_seen = []
 for seed in (1, 2):
@@ -372,9 +374,9 @@ for seed in (1, 2):
     splits_seen.append(sorted(te))
 
 # Ablations (train outings recA, recC; test recB untouched).
-run([export_tool, "abl_stat", "recA.mcap", "recB.mcap", "recC.mcap", "--test-outings", "recB", "--drop-stationary",
+run(export_tool + ["abl_stat", "recA.mcap", "recB.mcap", "recC.mcap", "--test-outings", "recB", "--drop-stationary",
      "--mcap-to-bag", m2b, "--quiet"])
-run([export_tool, "abl_rand", "recA.mcap", "recB.mcap", "recC.mcap", "--test-outings", "recB", "--drop-random",
+run(export_tool + ["abl_rand", "recA.mcap", "recB.mcap", "recC.mcap", "--test-outings", "recB", "--drop-random",
      "--seed", 3, "--mcap-to-bag", m2b, "--quiet"])
 if os.path.isdir("abl_stat") and os.path.isdir("abl_rand") and os.path.isdir("out1"):
     base, _ = load_export("out1")
@@ -404,7 +406,7 @@ for n in ("recB", "recC"):
 shutil.copy("rec/recA.report.json", "corpus/recA_rec.report.json")
 for s in ("seg0", "seg2"):
     shutil.copy("rec/recA.%s.tum" % s, "corpus/recA_rec.%s.tum" % s)
-cmd = [report_tool, "corpus", "--out", "report", "--name", "synthetic", "--quiet"]
+cmd = report_tool + ["corpus", "--out", "report", "--name", "synthetic", "--quiet"]
 if uni_mcap:
     cmd += ["--uni-mcap", uni_mcap]
 run(cmd)
@@ -445,7 +447,7 @@ p = run([m2b, "recB.mcap", "bad1", "--trajectory", "rec/none", "--quiet"], expec
 check("no accepted segment" in p.stderr and "too_short" in p.stderr, "mcap_to_bag: says no accepted segment: " +
       p.stderr)
 check(not os.path.exists("bad1"), "mcap_to_bag made no folder for a trajectory without accepted segment")
-p = run([export_tool, "bad_out", "recB.mcap=rec/none", "--mcap-to-bag", m2b, "--quiet"], expect=2)
+p = run(export_tool + ["bad_out", "recB.mcap=rec/none", "--mcap-to-bag", m2b, "--quiet"], expect=2)
 check("no accepted segment" in p.stderr, "uni_export: no accepted segment: " + p.stderr)
 check(not os.path.exists("bad_out") and not os.path.exists("bad_out.partial"), "uni_export: nothing left")
 # Another recording's trajectory: outside its span; inside it but at other stamps (12 fps vs 10 fps).
@@ -454,29 +456,29 @@ check("not this recording's trajectory" in p.stderr, "mcap_to_bag: another recor
 p = run([m2b, "recB.mcap", "bad3", "--trajectory", "other12.tum", "--quiet"], expect=2)
 check("match no image" in p.stderr and "other12.tum" in p.stderr, "mcap_to_bag: stamps match no image: " + p.stderr)
 check(not os.path.exists("bad2") and not os.path.exists("bad3"), "no folder for another recording's trajectory")
-p = run([export_tool, "bad_out", "recB.mcap=other12.tum", "--mcap-to-bag", m2b, "--quiet"], expect=2)
+p = run(export_tool + ["bad_out", "recB.mcap=other12.tum", "--mcap-to-bag", m2b, "--quiet"], expect=2)
 check("match no image" in p.stderr, "uni_export: another recording's trajectory: " + p.stderr)
 check(not os.path.exists("bad_out") and not os.path.exists("bad_out.partial"), "uni_export: nothing left (2)")
 # Unwritable output (a path below a file; root ignores permissions).
 open("a_file", "w").close()
 p = run([m2b, "recB.mcap", "a_file/out", "--trajectory", "recB.tum", "--quiet"], expect=1)
 check("a_file" in p.stderr, "mcap_to_bag: unwritable output named: " + p.stderr)
-p = run([export_tool, "a_file/out", "recB.mcap", "--mcap-to-bag", m2b, "--quiet"], expect=1)
+p = run(export_tool + ["a_file/out", "recB.mcap", "--mcap-to-bag", m2b, "--quiet"], expect=1)
 check("cannot create" in p.stderr and "a_file" in p.stderr, "uni_export: unwritable output named: " + p.stderr)
-p = run([report_tool, "corpus", "--out", "a_file/rep", "--quiet"], expect=1)
+p = run(report_tool + ["corpus", "--out", "a_file/rep", "--quiet"], expect=1)
 check("a_file" in p.stderr, "uni_dataset_report: unwritable output named: " + p.stderr)
 # Usage and a recording without a trajectory.
-run([export_tool, "x", "recB.mcap", "--drop-stationary", "--drop-random"], expect=64)
-run([export_tool, "x", "recB.mcap", "--image-size", "big"], expect=64)
-run([report_tool, "corpus"], expect=64)
+run(export_tool + ["x", "recB.mcap", "--drop-stationary", "--drop-random"], expect=64)
+run(export_tool + ["x", "recB.mcap", "--image-size", "big"], expect=64)
+run(report_tool + ["corpus"], expect=64)
 os.makedirs("lonely")
 os.symlink(os.path.abspath("recB.mcap"), "lonely/recZ.mcap")
-p = run([export_tool, "bad_out", "lonely/recZ.mcap", "--quiet"], expect=2)
+p = run(export_tool + ["bad_out", "lonely/recZ.mcap", "--quiet"], expect=2)
 check("no trajectory beside it" in p.stderr, "uni_export: recording without trajectory: " + p.stderr)
 run([m2b, "recB.mcap", "x", "--trajectory", "recB.tum", "--start", "1"], expect=64)
-p = run([export_tool, "--help"])
+p = run(export_tool + ["--help"])
 check("4:3 centre crop" in p.stdout, "uni_export --help")
-run([report_tool, "--help"])
+run(report_tool + ["--help"])
 check(not no_partials(work), "no .partial anywhere: %s" % no_partials(work))
 
 if failures:
