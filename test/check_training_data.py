@@ -318,7 +318,7 @@ if check(os.path.isdir("out1"), "uni_export wrote out1"):
               "%.4f)" % (name, dt.min(), dt.max(), dt.mean()))
     # The crossing wait: present, and its windows near-stationary.
     a = trajs.get("recA_seg0")
-    if a:
+    if check(a is not None, "recA exported as one trajectory (its stops do not cut it)"):
         stamps = np.array([round(s * 1e9) for s in a["stamps"]])
         inside = np.flatnonzero((stamps >= wait_t0) & (stamps <= wait_t1))
         check(len(inside) >= 4 * 5 - 1, "the crossing wait's frames are exported (%d)" % len(inside))
