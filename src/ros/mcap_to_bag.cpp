@@ -36,6 +36,12 @@ int exitCode(ConversionFailure failure) {
   return 1;
 }
 
+std::string joinProblems(const std::vector<std::string>& problems) {
+  std::string all;
+  for (const auto& p : problems) all += (all.empty() ? "" : "; ") + p;
+  return all;
+}
+
 bool parseBagCompression(const std::string& name, rosbag::compression::CompressionType* out) {
   if (name == "lz4") *out = rosbag::compression::LZ4;
   else if (name == "bz2") *out = rosbag::compression::BZ2;
@@ -109,21 +115,12 @@ struct TopicStats {
 
 McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
   McapToBagResult result;
-  auto fail = [&](ConversionFailure f, const std::string& why) {
-    result.failure = f;
-    result.error = why;
-    return result;
-  };
   auto warn = [&](const std::string& w) {
     std::fprintf(stderr, "mcap_to_bag: %s\n", w.c_str());
     result.warnings.push_back(w);
   };
-  const std::vector<std::string> problems_in_options = o.validate();
-  if (!problems_in_options.empty()) {
-    std::string all;
-    for (const auto& p : problems_in_options) all += (all.empty() ? "" : "; ") + p;
-    return fail(ConversionFailure::kUsage, all);
-  }
+  const std::string bad_options = joinProblems(o.validate());
+  if (!bad_options.empty()) return failed(result, ConversionFailure::kUsage, bad_options);
   const std::string& in = o.input;
   const std::string& out = o.output;
   mcap::ReadMessageOptions ro;
@@ -133,10 +130,10 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
 
   std::unique_ptr<mcap::FileSource> src;
   Status s = mcap::FileSource::open(in, &src);
-  if (!s) return fail(ConversionFailure::kInput, s.describe());
+  if (!s) return failed(result, ConversionFailure::kInput, s.describe());
   mcap::IndexedReader reader;
   s = reader.open(*src);
-  if (!s) return fail(ConversionFailure::kInput, s.describe(in));
+  if (!s) return failed(result, ConversionFailure::kInput, s.describe(in));
   const mcap::Summary& sum = reader.summary();
   if (!sum.scan_status.isOk())
     warn(in + " is damaged; converting every complete message: " + sum.scan_status.describe());
@@ -145,7 +142,7 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
   recording::RecordingProfile profile = recording::defaultProfile();
   if (o.profile != "auto" && o.profile != "default" && o.profile != "none") {
     s = recording::loadProfile(o.profile, &profile);
-    if (!s) return fail(ConversionFailure::kUsage, s.describe());
+    if (!s) return failed(result, ConversionFailure::kUsage, s.describe());
   }
   recording::RecordingReader rec;
   std::set<uint16_t> stream_channels;
@@ -153,7 +150,7 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
   bool recording_mode = false;
   if (o.profile != "none") {
     s = rec.open(*src, profile);
-    if (!s) return fail(ConversionFailure::kInput, s.describe(in));
+    if (!s) return failed(result, ConversionFailure::kInput, s.describe(in));
     // auto: a phone recording is recognised by its RGB stream; an explicit profile needs any of its streams.
     recording_mode = o.profile == "auto" ? rec.binding(recording::Stream::kRgb) != nullptr : !rec.bindings().empty();
     if (!recording_mode && o.profile != "auto")
@@ -208,7 +205,7 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
     bag.setCompression(o.compression);
     bag.setChunkThreshold(o.chunk_size);
   } catch (const std::exception& e) {
-    return fail(ConversionFailure::kOutput, "cannot write " + partial + ": " + e.what());
+    return failed(result, ConversionFailure::kOutput, "cannot write " + partial + ": " + e.what());
   }
 
   ProgressPrinter progress("mcap_to_bag", sum.statistics.message_start_time, sum.statistics.message_end_time,
@@ -310,11 +307,11 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
   }
   if (!failure.empty() || !s) {
     std::remove(partial.c_str());
-    return fail(ConversionFailure::kOutput, failure.empty() ? s.describe(in) : failure);
+    return failed(result, ConversionFailure::kOutput, failure.empty() ? s.describe(in) : failure);
   }
   if (std::rename(partial.c_str(), out.c_str()) != 0) {
     std::remove(partial.c_str());
-    return fail(ConversionFailure::kOutput, "cannot rename " + partial + " to " + out);
+    return failed(result, ConversionFailure::kOutput, "cannot rename " + partial + " to " + out);
   }
   result.messages_written = written;
 

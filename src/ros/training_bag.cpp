@@ -136,21 +136,12 @@ Eigen::Isometry3d poseAt(const Run& run, uint64_t t) {
 
 TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
   TrainingBagResult result;
-  auto fail = [&](ConversionFailure f, const std::string& why) {
-    result.failure = f;
-    result.error = why;
-    return result;
-  };
-  const std::vector<std::string> problems = o.validate();
-  if (!problems.empty()) {
-    std::string all;
-    for (const auto& p : problems) all += (all.empty() ? "" : "; ") + p;
-    return fail(ConversionFailure::kUsage, all);
-  }
+  const std::string bad_options = joinProblems(o.validate());
+  if (!bad_options.empty()) return failed(result, ConversionFailure::kUsage, bad_options);
   recording::RecordingProfile profile = recording::defaultProfile();
   if (o.profile != "auto" && o.profile != "default") {
     Status s = recording::loadProfile(o.profile, &profile);
-    if (!s) return fail(ConversionFailure::kUsage, s.describe());
+    if (!s) return failed(result, ConversionFailure::kUsage, s.describe());
   }
   const double height = std::isnan(o.camera_height) ? profile.mount.camera_height : o.camera_height;
   result.camera_height = height;
@@ -160,18 +151,18 @@ TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
   // The trajectory first: nothing is created for a trajectory without an accepted segment.
   tr::RecoveryOutput traj;
   Status s = tr::loadRecoveryOutput(o.trajectory, &traj);
-  if (!s) return fail(ConversionFailure::kInput, s.describe());
+  if (!s) return failed(result, ConversionFailure::kInput, s.describe());
   for (const auto& seg : traj.segments)
     if (!seg.accepted) result.rejected.push_back("#" + std::to_string(seg.index) + " " + seg.reason);
   if (traj.acceptedCount() == 0)
-    return fail(ConversionFailure::kInput, "no accepted segment in " + o.trajectory + " (" + traj.rejectedSummary() +
+    return failed(result, ConversionFailure::kInput, "no accepted segment in " + o.trajectory + " (" + traj.rejectedSummary() +
                                                "): no training bag for " + o.recording);
 
   recording::RecordingReader rec;
   s = rec.open(o.recording, profile);
-  if (!s) return fail(ConversionFailure::kInput, s.describe(o.recording));
+  if (!s) return failed(result, ConversionFailure::kInput, s.describe(o.recording));
   if (!rec.binding(recording::Stream::kRgb))
-    return fail(ConversionFailure::kInput, o.recording + ": no RGB stream of profile '" + profile.name + "'");
+    return failed(result, ConversionFailure::kInput, o.recording + ": no RGB stream of profile '" + profile.name + "'");
   if (traj.from_report && !traj.recording.empty() && baseName(traj.recording) != baseName(o.recording))
     std::fprintf(stderr, "mcap_to_bag: warning: %s was made from %s, not %s (checking the stamps)\n",
                  traj.report_path.c_str(), traj.recording.c_str(), o.recording.c_str());
@@ -207,7 +198,7 @@ TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
   std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) { return a.keep_from < b.keep_from; });
   for (size_t i = 1; i < runs.size(); ++i)
     if (runs[i].keep_from <= runs[i - 1].keep_to)
-      return fail(ConversionFailure::kInput, o.trajectory + ": segments " + runs[i - 1].name + " and " + runs[i].name +
+      return failed(result, ConversionFailure::kInput, o.trajectory + ": segments " + runs[i - 1].name + " and " + runs[i].name +
                                                  " overlap in time");
 
   // A trajectory outside the recording's time span belongs to another recording (or another clock).
@@ -215,7 +206,7 @@ TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
   const uint64_t rec_start = sum.statistics.message_start_time, rec_end = sum.statistics.message_end_time;
   const uint64_t traj_start = runs.front().poses.front().stamp_ns, traj_end = runs.back().poses.back().stamp_ns;
   if (sum.has_statistics && (traj_start + tol < rec_start || traj_end > rec_end + tol))
-    return fail(ConversionFailure::kInput,
+    return failed(result, ConversionFailure::kInput,
                 format("the trajectory %s spans %.9f .. %.9f s, the recording %s %.9f .. %.9f s on its clock: it is "
                        "not this recording's trajectory",
                        o.trajectory.c_str(), toS(traj_start), toS(traj_end), o.recording.c_str(), toS(rec_start),
@@ -231,7 +222,7 @@ TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
   s = makeDirs(o.out_dir, &created_dirs);
   if (!s) {
     cleanup();
-    return fail(ConversionFailure::kOutput, s.message);
+    return failed(result, ConversionFailure::kOutput, s.message);
   }
   result.summary_json_path = o.out_dir + "/" + result.outing + ".training_bags.json";
   const std::string summary_partial = result.summary_json_path + ".partial";
@@ -240,7 +231,7 @@ TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
     if (!probe) {
       const std::string why = std::strerror(errno);
       cleanup();
-      return fail(ConversionFailure::kOutput, "cannot write in " + o.out_dir + ": " + summary_partial + ": " + why);
+      return failed(result, ConversionFailure::kOutput, "cannot write in " + o.out_dir + ": " + summary_partial + ": " + why);
     }
   }
   partials.push_back(summary_partial);
@@ -377,7 +368,7 @@ TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
   progress.finish();
   if (!failure.empty() || !s) {
     cleanup();
-    return fail(failure.empty() ? ConversionFailure::kInput : ConversionFailure::kOutput,
+    return failed(result, failure.empty() ? ConversionFailure::kInput : ConversionFailure::kOutput,
                 failure.empty() ? s.describe(o.recording) : failure);
   }
   if (matcher.unmatched() > 0) {
@@ -385,7 +376,7 @@ TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
     const std::vector<uint64_t> first = matcher.unmatchedStamps(3);
     std::string list;
     for (uint64_t u : first) list += (list.empty() ? "" : ", ") + tr::formatStamp(u);
-    return fail(ConversionFailure::kInput,
+    return failed(result, ConversionFailure::kInput,
                 format("%zu of %zu trajectory stamps of %s match no image of %s within %.3f ms (first: %s): the "
                        "trajectory is not this recording's",
                        matcher.unmatched(), matcher.size(), o.trajectory.c_str(), o.recording.c_str(),
@@ -430,19 +421,19 @@ TrainingBagResult writeTrainingBags(const TrainingBagOptions& o) {
     out.flush();
     if (!out) {
       cleanup();
-      return fail(ConversionFailure::kOutput, "cannot write " + summary_partial);
+      return failed(result, ConversionFailure::kOutput, "cannot write " + summary_partial);
     }
   }
   for (const Run& r : runs) {
     if (r.images == 0) continue;  // (cannot happen once every stamp matched an image)
     if (std::rename(r.partial.c_str(), r.path.c_str()) != 0) {
       cleanup();
-      return fail(ConversionFailure::kOutput, "cannot rename " + r.partial + " to " + r.path);
+      return failed(result, ConversionFailure::kOutput, "cannot rename " + r.partial + " to " + r.path);
     }
   }
   if (std::rename(summary_partial.c_str(), result.summary_json_path.c_str()) != 0) {
     cleanup();
-    return fail(ConversionFailure::kOutput, "cannot rename " + summary_partial);
+    return failed(result, ConversionFailure::kOutput, "cannot rename " + summary_partial);
   }
 
   std::string& text = result.summary;

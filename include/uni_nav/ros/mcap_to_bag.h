@@ -26,6 +26,21 @@ enum class ConversionFailure {
 };
 int exitCode(ConversionFailure failure);
 
+/// What every conversion result starts with.
+struct ConversionOutcome {
+  ConversionFailure failure = ConversionFailure::kNone;
+  std::string error;  ///< why (failure != kNone), naming the file
+};
+/// `result` with its failure set: `return failed(result, ConversionFailure::kInput, "...")`.
+template <typename Result>
+Result failed(Result result, ConversionFailure failure, const std::string& why) {
+  result.failure = failure;
+  result.error = why;
+  return result;
+}
+/// The problems of an options' validate(), joined with "; " ("" when there are none).
+std::string joinProblems(const std::vector<std::string>& problems);
+
 /// "lz4" / "bz2" / "none" -> the rosbag compression; false for anything else.
 bool parseBagCompression(const std::string& name, rosbag::compression::CompressionType* out);
 /// "12.5" (seconds) or "12500000000ns" -> nanoseconds; false for anything else (negative, not finite, junk).
@@ -74,9 +89,7 @@ struct McapToBagOptions {
   std::vector<std::string> validate() const;
 };
 
-struct McapToBagResult {
-  ConversionFailure failure = ConversionFailure::kNone;
-  std::string error;  ///< why (failure != kNone), naming the file
+struct McapToBagResult : ConversionOutcome {
   /// What the tool prints on stdout when it succeeded: the per-topic table, skipped channels, input damage.
   std::string summary;
   /// Warnings for stderr (damage found while opening, a time range with no message, a profile without streams).

@@ -57,9 +57,7 @@ struct TrainingBagInfo {
   uint64_t trajectory_samples = 0;
 };
 
-struct TrainingBagResult {
-  ConversionFailure failure = ConversionFailure::kNone;
-  std::string error;
+struct TrainingBagResult : ConversionOutcome {
   std::vector<TrainingBagInfo> bags;
   std::string outing;
   double camera_height = 0;
