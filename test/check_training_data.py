@@ -188,6 +188,15 @@ if os.path.exists(bag):
         worst = max(worst, err)
     check(worst < 1e-6, "plain TUM: Odometry = ground truth in the base frame (worst %.2e)" % worst)
     check(set(odom) == set(images), "no Odometry without its image")
+    # The process_bags_config.yaml entry we document names this bag's topics, with the types its functions read.
+    entry = yaml.safe_load(open(os.path.join(os.path.dirname(scripts), "config",
+                                             "visualnav_process_bags_config.yaml")))["uni"]
+    with rosbag.Bag(bag) as b:
+        types = {k: v.msg_type for k, v in b.get_type_and_topic_info().topics.items()}
+    check(types.get(entry["odomtopics"]) == "nav_msgs/Odometry" and
+          types.get(entry["imtopics"]) == "sensor_msgs/CompressedImage" and entry["ang_offset"] == 0.0 and
+          entry["img_process_func"] == "process_scand_img" and entry["odom_process_func"] == "nav_to_xy_yaw",
+          "the process_bags entry matches the bag: %s vs %s" % (entry, types))
 
 # --- 1b. Training bags from a recovery PREFIX (hand-written, cut from the ground truth) ----------------------------
 t0 = stA[0]
