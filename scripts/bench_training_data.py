@@ -4,11 +4,11 @@ near-stationary windows and the same after visualnav-transformer's own cutting r
 hours per wall-clock hour), and peak memory (RSS) of uni_export and mcap_to_bag on two recording lengths.
 
 usage: source scripts/env.sh && scripts/bench_training_data.py [--dir DIR] [--count 5] [--duration 600]
-       [--size 320x180] [--long 1800] [--fps 30]
+       [--size 320x180] [--fps 30] [--perf-fps 30] [--long 1800]
 
-Makes the recordings once (uni_synth seeds 1..count, and seed 101 for --long; kept in DIR), runs uni_export on all
-of them (split 0.2 by outing), uni_dataset_report over them, then each tool alone on the first recording and on the
-long one for the memory comparison. Writes DIR/bench_training_data.json and .md. Peak RSS from wait4() (a process
+Makes the recordings once (uni_synth seeds 1..count at --fps; seed 1 at --perf-fps and seed 101 of --long seconds
+at --perf-fps for the throughput and memory runs; kept in DIR), runs uni_export on the set (split 0.2 by outing) and
+uni_dataset_report over it, then mcap_to_bag and uni_export alone on the two --perf-fps recordings. Writes DIR/bench_training_data.json and .md. Peak RSS from wait4() (a process
 and the children it waited for: uni_export's includes mcap_to_bag's). Not a test: it takes minutes to an hour."""
 import argparse
 import json
@@ -61,7 +61,8 @@ def main():
     ap.add_argument("--count", type=int, default=5)
     ap.add_argument("--duration", type=float, default=600)
     ap.add_argument("--size", default="320x180")
-    ap.add_argument("--fps", type=float, default=30)
+    ap.add_argument("--fps", type=float, default=30, help="camera rate of the figure set")
+    ap.add_argument("--perf-fps", type=float, default=30, help="camera rate of the throughput / memory recordings")
     ap.add_argument("--long", type=float, default=1800, help="the long recording for the memory comparison (s); 0 "
                     "skips it")
     a = ap.parse_args()
@@ -71,16 +72,17 @@ def main():
     export, report = os.path.join(here, "uni_export"), os.path.join(here, "uni_dataset_report")
     uni_mcap = tool("uni_mcap")
 
-    def recording(seed, duration):
-        path = os.path.join(a.dir, "rec%d_%ds.mcap" % (seed, duration))
+    def recording(seed, duration, fps):
+        path = os.path.join(a.dir, "rec%d_%ds_%gfps.mcap" % (seed, duration, fps))
         if not os.path.exists(path):
             print("making %s ..." % path, flush=True)
             timed([synth, "--out", path, "--seed", seed, "--duration", duration, "--width", w, "--height", h,
-                   "--fps", a.fps, "--quiet"])
+                   "--fps", fps, "--quiet"])
         return path
 
-    recs = [recording(s, int(a.duration)) for s in range(1, a.count + 1)]
-    res = {"recordings": recs, "size": a.size, "fps": a.fps, "duration_s": a.duration, "machine": os.uname().nodename}
+    recs = [recording(s, int(a.duration), a.fps) for s in range(1, a.count + 1)]
+    res = {"recordings": recs, "size": a.size, "fps": a.fps, "duration_s": a.duration, "perf_fps": a.perf_fps,
+           "machine": os.uname().nodename, "load_before": os.getloadavg()}
 
     out = os.path.join(a.dir, "export")
     print("uni_export on %d recordings ..." % len(recs), flush=True)
@@ -101,9 +103,10 @@ def main():
     timed([report, *recs, "--out", rep_dir, "--name", "synthetic", "--uni-mcap", uni_mcap, "--overwrite", "--quiet"])
     res["report"] = json.load(open(os.path.join(rep_dir, "report.json")))["totals"]
 
-    lengths = [(recs[0], a.duration)]
+    lengths = []
     if a.long > 0:
-        lengths.append((recording(101, int(a.long)), a.long))
+        lengths.append((recording(101, int(a.long), a.perf_fps), a.long))
+    lengths.append((recording(1, int(a.duration), a.perf_fps), a.duration))
     res["memory"] = []
     for rec, dur in lengths:
         print("memory on %s ..." % rec, flush=True)
@@ -114,6 +117,7 @@ def main():
         w2, r2 = timed_rss([export, o, rec, "--test-fraction", "0", "--mcap-to-bag", m2b, "--overwrite", "--quiet"])
         w3, r3 = timed_rss([export, o, bags, "--test-fraction", "0", "--overwrite", "--quiet"])
         res["memory"].append({"recording": rec, "duration_s": dur, "mcap_size_mb": os.path.getsize(rec) / 1e6,
+                              "recorded_hours_per_wall_hour": dur / w2,
                               "mcap_to_bag": {"wall_s": w1, "peak_rss_mib": r1},
                               "uni_export_from_recording": {"wall_s": w2, "peak_rss_mib": r2},
                               "uni_export_from_bags": {"wall_s": w3, "peak_rss_mib": r3}})
@@ -122,8 +126,8 @@ def main():
     with open(os.path.join(a.dir, "bench_training_data.json"), "w") as f:
         json.dump(res, f, indent=1)
     e, vn = res["export"], res["export"]["visualnav_cut"]
-    lines = ["# Training-data figures (%d uni_synth recordings of %g s, %s at %g fps)" % (len(recs), a.duration,
-                                                                                         a.size, a.fps), "",
+    lines = ["# Training-data figures (%d uni_synth recordings of %g s, %s at %g fps; load %.1f before)" % (
+                 len(recs), a.duration, a.size, a.fps, res["load_before"][0]), "",
              "| | trajectories | frames (4 Hz) | near-stationary windows |", "|---|---|---|---|",
              "| uni_export (stops kept) | %d | %d | %.2f %% (%d of %d) |" % (
                  e["trajectories"], e["frames"], 100 * e["stationary_share"], e["stationary_windows"], e["windows"]),
@@ -134,12 +138,14 @@ def main():
              "(uni_export + mcap_to_bag); metric_waypoint_spacing %.4f m." % (
                  e["recorded_hours"], e["wall_s"], e["recorded_hours_per_wall_hour"], e["peak_rss_mib"],
                  e["metric_waypoint_spacing"]), "",
-             "| recording | MCAP | mcap_to_bag (wall, peak RSS) | uni_export from the recording | from the bags |",
+             "At %g fps (wall, peak RSS):" % a.perf_fps, "",
+             "| recording | MCAP | mcap_to_bag | uni_export from the recording (recorded h / wall h) | from the bags |",
              "|---|---|---|---|---|"]
     for m in res["memory"]:
-        lines.append("| %g s | %.0f MB | %.0f s, %.0f MiB | %.0f s, %.0f MiB | %.0f s, %.0f MiB |" % (
+        lines.append("| %g s | %.0f MB | %.0f s, %.0f MiB | %.0f s (%.0f), %.0f MiB | %.0f s, %.0f MiB |" % (
             m["duration_s"], m["mcap_size_mb"], m["mcap_to_bag"]["wall_s"], m["mcap_to_bag"]["peak_rss_mib"],
-            m["uni_export_from_recording"]["wall_s"], m["uni_export_from_recording"]["peak_rss_mib"],
+            m["uni_export_from_recording"]["wall_s"], m["recorded_hours_per_wall_hour"],
+            m["uni_export_from_recording"]["peak_rss_mib"],
             m["uni_export_from_bags"]["wall_s"], m["uni_export_from_bags"]["peak_rss_mib"]))
     with open(os.path.join(a.dir, "bench_training_data.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
