@@ -7,6 +7,7 @@
 #include <unistd.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cinttypes>
 #include <cmath>

@@ -19,6 +19,7 @@
 #include <rosbag/bag.h>
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
