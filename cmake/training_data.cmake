@@ -7,7 +7,7 @@
 #   uni_export             Python 3 (numpy, Pillow, python3-rosbag): recordings + trajectories or training bags ->
 #                          visualnav-transformer's folder format, splits by outing, stationary statistics
 #   uni_dataset_report     Python 3 (+ matplotlib): corpus statistics, report.md / report.json, PNG plots
-#   uni_training.py        their shared logic (4 Hz selection, windows, cutting rules, splits), beside the tools
+#   training_data.py        their shared logic (4 Hz selection, windows, cutting rules, splits), beside the tools
 get_filename_component(UNI_NAV_TRAINING_ROOT "${CMAKE_CURRENT_LIST_DIR}/.." ABSOLUTE)
 
 add_library(uni_nav_trajectory_io ${UNI_NAV_TRAINING_ROOT}/src/trajectory/tum.cpp
@@ -32,7 +32,7 @@ install(TARGETS uni_nav_trajectory_io uni_nav_bag
 
 catkin_install_python(PROGRAMS ${UNI_NAV_TRAINING_ROOT}/scripts/uni_export ${UNI_NAV_TRAINING_ROOT}/scripts/uni_dataset_report
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(FILES ${UNI_NAV_TRAINING_ROOT}/scripts/uni_training.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES ${UNI_NAV_TRAINING_ROOT}/scripts/training_data.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   # TUM / recovery output / base frame / stamp matching, the options, and the bag writers on a tiny uni_synth
