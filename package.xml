@@ -10,8 +10,8 @@
   <maintainer email="uni_nav@example.org">uni_nav developers</maintainer>
   <license>BSD-3-Clause</license>
 
-  <!-- Every key is a rosdep key (for rosdep install from the package's folder), except libtorch-dev, which has
-       none: rosdep/uni_nav.yaml maps it to Debian's package (README.md, "Packaging"). scripts/setup.sh installs the
+  <!-- Every key is a rosdep key (for rosdep install from the package's folder), except libtorch-dev and opencv-data,
+       which have none: rosdep/uni_nav.yaml maps them to Debian's packages (README.md, "Install and packaging"). scripts/setup.sh installs the
        same Debian packages. Set UNI_NAV_CHAIR_SIDE=1 before rosdep for the chair-side build's dependencies only
        (-DUNI_NAV_CHAIR_SIDE=ON: docs/chair-side.md). -->
   <buildtool_depend>catkin</buildtool_depend>
@@ -63,6 +63,7 @@
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">python3-matplotlib</exec_depend>
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">robot_state_publisher</exec_depend>
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">procps</exec_depend>            <!-- the benchmarks' CPU use -->
+  <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">opencv-data</exec_depend>       <!-- uni_anonymize's cascades -->
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
@@ -72,5 +73,6 @@
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">nodejs</test_depend>        <!-- @mcap/core, the MCAP fixtures -->
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">npm</test_depend>
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">liburdfdom-tools</test_depend>  <!-- check_urdf -->
+  <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">python3-skimage</test_depend>   <!-- a photograph with a face -->
   <!-- Also the zstd command line tool (Debian zstd; no rosdep key for Debian), for the recording round trip. -->
 </package>

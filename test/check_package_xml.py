@@ -43,12 +43,13 @@ KEYS = {
     "python3-pil": "python3-pil", "libopenblas0-pthread": "libopenblas-dev", "procps": "procps",
     "ros-robot-state-publisher": "robot_state_publisher", "python3-matplotlib": "python3-matplotlib",
     # --tests
-    "nodejs": "nodejs", "npm": "npm", "liburdfdom-tools": "liburdfdom-tools",
+    "opencv-data": "opencv-data",
+    "nodejs": "nodejs", "npm": "npm", "liburdfdom-tools": "liburdfdom-tools", "python3-skimage": "python3-skimage",
     "zstd": None,  # the zstd CLI: no rosdep key for Debian (a comment in package.xml says so)
     # --rviz
     "rviz": None,  # optional (setup.sh --rviz, launch args rviz:=true)
 }
-NO_ROSDEP_KEY = {"libtorch-dev"}  # keys in rosdep/uni_nav.yaml
+NO_ROSDEP_KEY = {"libtorch-dev", "opencv-data"}  # keys in rosdep/uni_nav.yaml
 
 
 def setup_packages(text):

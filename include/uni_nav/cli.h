@@ -35,6 +35,8 @@ class Args {
   Args& option(const std::string& name, double* out);   ///< a finite number
   Args& option(const std::string& name, int* out);      ///< an integer in int's range
   Args& option(const std::string& name, int64_t* out);  ///< an integer
+  /// An option that may be given several times; every value is appended.
+  Args& repeated(const std::string& name, std::vector<std::string>* out);
   /// The next positional argument; `required` ones must be present. Extra positionals are a usage error.
   Args& positional(const std::string& what, std::string* out, bool required = true);
 
@@ -51,7 +53,7 @@ class Args {
   const std::string& tool() const { return tool_; }
 
  private:
-  enum class Kind { kFlag, kString, kDouble, kInt, kInt64 };
+  enum class Kind { kFlag, kString, kDouble, kInt, kInt64, kRepeated };
   struct Spec {
     std::string name;
     Kind kind;

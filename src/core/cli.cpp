@@ -31,6 +31,10 @@ Args& Args::option(const std::string& name, int64_t* out) {
   specs_.push_back({name, Kind::kInt64, out, false});
   return *this;
 }
+Args& Args::repeated(const std::string& name, std::vector<std::string>* out) {
+  specs_.push_back({name, Kind::kRepeated, out, false});
+  return *this;
+}
 Args& Args::positional(const std::string& what, std::string* out, bool required) {
   positionals_.push_back({what, out, required});
   return *this;
@@ -42,6 +46,9 @@ bool Args::assign(const Spec& spec, const std::string& value, std::string* why) 
   switch (spec.kind) {
     case Kind::kString:
       *static_cast<std::string*>(spec.out) = value;
+      return true;
+    case Kind::kRepeated:
+      static_cast<std::vector<std::string>*>(spec.out)->push_back(value);
       return true;
     case Kind::kDouble: {
       const double d = std::strtod(value.c_str(), &end);

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "uni_nav/cli.h"
 #include "uni_nav/synth/recording.h"
@@ -42,6 +43,9 @@ options:
   --audio               add /audio (16 kHz mono pcm-s16)
   --pedestrians         add moving pedestrians
   --no-tum              do not write FILE.tum (the attachment is always written)
+  --violation V         a protocol violation in block 0 (repeatable): 'staircase' (climbs the door staircase
+                        and comes back down backwards) or 'curb' (steps down the uncut curb into the road, turns
+                        and mounts it again); recorded in scene.json route.events (violation_*, with phases)
   --quiet               no progress on stderr
   --help                this text
 
@@ -55,15 +59,20 @@ int main(int argc, char** argv) {
   SynthOptions o;
   bool quiet = false;
   int64_t seed = static_cast<int64_t>(o.seed);
+  std::vector<std::string> violations;
   cli::Args args("uni_synth", kUsage);
   args.option("--out", &o.out_path).option("--seed", &seed).option("--duration", &o.duration_s);
   args.option("--camera-height", &o.camera_height_m).option("--fps", &o.fps).option("--render-scale", &o.render_scale);
   args.option("--width", &o.width).option("--height", &o.height).option("--jpeg-quality", &o.jpeg_quality);
   args.flag("--audio", &o.audio).flag("--pedestrians", &o.pedestrians).flag("--no-tum", &o.write_tum, false);
-  args.flag("--quiet", &quiet);
+  args.repeated("--violation", &violations).flag("--quiet", &quiet);
   if (auto rc = args.parse(argc, argv)) return *rc;
   if (seed < 0) return args.usage("--seed needs a non-negative integer");
   o.seed = static_cast<uint64_t>(seed);
+  for (const auto& v : violations) {
+    if (v != "staircase" && v != "curb") return args.usage("--violation needs 'staircase' or 'curb'");
+    (v == "staircase" ? o.violation_staircase : o.violation_curb) = true;
+  }
   if (o.out_path.empty()) return args.usage("--out is required");
   const uni_nav::mcap::Status valid = o.validate();
   if (!valid) return args.usage(valid.message);

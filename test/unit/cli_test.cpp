@@ -10,6 +10,7 @@ namespace {
 
 struct Parsed {
   std::string out, input, second;
+  std::vector<std::string> tags;
   double rate = 4.0;
   int n = 1;
   int64_t seed = 0;
@@ -20,7 +21,7 @@ std::optional<int> run(std::vector<const char*> argv, Parsed* p) {
   argv.insert(argv.begin(), "tool");
   Args a("tool", "usage: tool INPUT [SECOND] --out FILE\n");
   a.option("--out", &p->out).option("--rate", &p->rate).option("-n", &p->n).option("--seed", &p->seed);
-  a.flag("--quiet", &p->quiet).flag("--no-tum", &p->tum, false);
+  a.flag("--quiet", &p->quiet).flag("--no-tum", &p->tum, false).repeated("--tag", &p->tags);
   a.positional("INPUT", &p->input).positional("SECOND", &p->second, false);
   return a.parse(static_cast<int>(argv.size()), argv.data());
 }
@@ -28,8 +29,9 @@ std::optional<int> run(std::vector<const char*> argv, Parsed* p) {
 TEST(Cli, ParsesOptionsFlagsAndPositionals) {
   Parsed p;
   EXPECT_FALSE(run({"in.mcap", "--out", "x", "--rate=2.5", "-n", "7", "--seed", "12345678901", "--quiet", "--no-tum",
-                    "__name:=ros_remap", "two"},
+                    "__name:=ros_remap", "--tag", "a", "two", "--tag=b"},
                    &p));
+  EXPECT_EQ(p.tags, (std::vector<std::string>{"a", "b"}));
   EXPECT_EQ(p.input, "in.mcap");
   EXPECT_EQ(p.second, "two");
   EXPECT_EQ(p.out, "x");

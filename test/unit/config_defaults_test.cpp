@@ -151,6 +151,8 @@ const std::map<std::string, std::function<std::vector<std::string>(const YAML::N
       // Recording profiles, not node parameters (recording_test checks them against defaultProfile()).
       {"recording_profile.yaml", nullptr},
       {"recording_profile_other_app.yaml", nullptr},
+      // visualnav-transformer's process_bags entry for our training bags (check_training_data checks it).
+      {"visualnav_process_bags_config.yaml", nullptr},
   };
   return m;
 }
