@@ -232,8 +232,9 @@ class PhoneReceiverNode {
     } else if (compressed_pub_.getNumSubscribers() > 0) {
       cv::imencode(".jpg", it.bgr, c.data, {cv::IMWRITE_JPEG_QUALITY, o_.jpeg_quality});
     }
-    // A phone frame is published only if its JPEG is good: the header always, the whole image when it is decoded
-    // (someone subscribes to camera/image_raw). A bad frame publishes nothing, so camera/stale sees no frame.
+    // A phone frame is published only if its JPEG decodes: at the decode scale when someone subscribes to
+    // camera/image_raw, else at 1/8 scale (the entropy-coded data is all read, the inverse DCT is skipped: a small
+    // fraction of a full decode). A bad frame publishes nothing, so camera/stale counts it as no frame.
     int full_w = static_cast<int>(it.info.width), full_h = static_cast<int>(it.info.height);
     if (!opencv) {
       int jw = 0, jh = 0;
@@ -251,7 +252,18 @@ class PhoneReceiverNode {
     int out_h = (full_h + o_.decode_scale - 1) / o_.decode_scale;
     bool decoded = false;
     sensor_msgs::Image img;
-    if (raw_pub_.getNumSubscribers() > 0) {
+    const bool want_raw = raw_pub_.getNumSubscribers() > 0;
+    if (!opencv && !want_raw) {
+      phone::JpegDecodeOptions check;
+      check.scale_denom = 8;
+      phone::Image small;
+      const phone::Status s = phone::decodeJpeg(c.data.data(), c.data.size(), check, &small);
+      if (!s) {
+        decodeError(it, s);
+        return;
+      }
+    }
+    if (want_raw) {
       img.header = c.header;
       img.encoding = "bgr8";
       if (opencv) {

@@ -117,26 +117,42 @@ Status loadKeyFile(const std::string& path, std::vector<uint8_t>* key, bool* wor
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string raw = ss.str();
+  const std::string fix = " (make one with `openssl rand -hex 32 > " + path + "`)";
+  if (raw.empty()) return Status(StatusCode::kInvalidArgument, path + ": the key file is empty" + fix);
+  // Hex text: hex digits and ASCII whitespace only. Anything else: the file's bytes are the key, exactly.
   std::string hex;
-  bool is_hex = true;
-  for (char c : raw) {
-    if (std::isspace(static_cast<unsigned char>(c))) continue;
-    if (!std::isxdigit(static_cast<unsigned char>(c))) {
-      is_hex = false;
-      break;
-    }
-    hex.push_back(c);
+  bool is_hex = true, printable = true;
+  for (char ch : raw) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    const bool space = c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\v' || c == '\f';
+    if (!space && !std::isxdigit(c)) is_hex = false;
+    if (!space && (c < 0x20 || c > 0x7e)) printable = false;
+    if (!space) hex.push_back(ch);
   }
   std::vector<uint8_t> k;
-  if (is_hex && hex.size() >= 32 && hex.size() % 2 == 0) {
-    for (size_t i = 0; i < hex.size(); i += 2) k.push_back(static_cast<uint8_t>(std::stoi(hex.substr(i, 2), nullptr, 16)));
+  if (is_hex) {
+    if (hex.size() % 2 != 0)
+      return Status(StatusCode::kInvalidArgument,
+                    path + ": hex key with an odd number of digits (" + std::to_string(hex.size()) + ")" + fix);
+    if (hex.size() / 2 < kMinKeySize)
+      return Status(StatusCode::kInvalidArgument, path + ": the hex key decodes to " + std::to_string(hex.size() / 2) +
+                                                      " bytes, at least " + std::to_string(kMinKeySize) + " needed" +
+                                                      fix);
+    for (size_t i = 0; i < hex.size(); i += 2)
+      k.push_back(static_cast<uint8_t>(std::stoi(hex.substr(i, 2), nullptr, 16)));
   } else {
+    // A raw key is random bytes. Printable text that is not hex (a passphrase, a hex key with a typo, text with a
+    // trailing newline) would be used with its newline, which no phone app reproduces: refused.
+    if (printable)
+      return Status(StatusCode::kInvalidArgument,
+                    path + ": neither a hex key (only hex digits and whitespace) nor raw random bytes (the file is " +
+                        "text)" + fix);
     k.assign(raw.begin(), raw.end());
+    if (k.size() < kMinKeySize)
+      return Status(StatusCode::kInvalidArgument, path + ": the raw key has " + std::to_string(k.size()) +
+                                                      " bytes, at least " + std::to_string(kMinKeySize) + " needed" +
+                                                      fix);
   }
-  if (k.size() < kMinKeySize)
-    return Status(StatusCode::kInvalidArgument, path + ": the key has " + std::to_string(k.size()) +
-                                                    " bytes, at least " + std::to_string(kMinKeySize) +
-                                                    " needed (e.g. `openssl rand -hex 32 > " + path + "`)");
   if (world_readable) {
     struct stat st;
     *world_readable = ::stat(path.c_str(), &st) == 0 && (st.st_mode & (S_IRGRP | S_IROTH)) != 0;

@@ -33,7 +33,8 @@ int remainingMs(int64_t deadline_ns) {
 }
 
 // Connects a non-blocking socket within the deadline; -1 and *error on failure.
-int connectTo(const std::string& host, uint16_t port, int64_t deadline_ns, std::string* error) {
+int connectTo(const std::string& host, uint16_t port, const std::string& local_address, int64_t deadline_ns,
+              std::string* error) {
   addrinfo hints;
   std::memset(&hints, 0, sizeof(hints));
   hints.ai_family = AF_UNSPEC;
@@ -53,6 +54,22 @@ int connectTo(const std::string& host, uint16_t port, int64_t deadline_ns, std::
     if (s < 0) {
       *error = std::string("socket: ") + std::strerror(errno);
       continue;
+    }
+    if (!local_address.empty()) {
+      addrinfo lh;
+      std::memset(&lh, 0, sizeof(lh));
+      lh.ai_family = a->ai_family;
+      lh.ai_socktype = SOCK_STREAM;
+      lh.ai_flags = AI_NUMERICHOST | AI_PASSIVE;
+      addrinfo* local = nullptr;
+      if (getaddrinfo(local_address.c_str(), nullptr, &lh, &local) != 0 || local == nullptr ||
+          ::bind(s, local->ai_addr, local->ai_addrlen) != 0) {
+        *error = "cannot bind to the local address " + local_address;
+        if (local) freeaddrinfo(local);
+        ::close(s);
+        continue;
+      }
+      freeaddrinfo(local);
     }
     int rc = ::connect(s, a->ai_addr, a->ai_addrlen);
     if (rc != 0 && errno == EINPROGRESS) {
@@ -123,7 +140,7 @@ Status Client::connect() {
   pings_answered_ = 0;
   const int64_t deadline = monotonicNs() + static_cast<int64_t>(o_.connect_timeout_ms) * 1'000'000;
   std::string error;
-  fd_ = connectTo(o_.host, o_.port, deadline, &error);
+  fd_ = connectTo(o_.host, o_.port, o_.local_address, deadline, &error);
   if (fd_ < 0) return Status(StatusCode::kIoError, error);
   while (!established_) {
     const int left = remainingMs(deadline);

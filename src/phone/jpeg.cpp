@@ -10,62 +10,15 @@
 
 #include <jpeglib.h>
 
+#include "../common/libjpeg_error.h"
+
 namespace uni_nav {
 namespace phone {
 
 namespace {
 
-// libjpeg reports errors through error_exit, which must not return: it longjmps back to the setjmp in one of the
-// *Inner functions below. Those functions hold only trivially destructible locals, and everything between them
-// and the longjmp is libjpeg's C code, so the jump skips no destructor. The structs libjpeg works on live in the
-// caller's frame (not the frame that calls setjmp), so their contents stay well defined after the jump.
-struct ErrorState {
-  jpeg_error_mgr mgr;  // first: libjpeg hands &mgr around as cinfo->err
-  std::jmp_buf jump;
-  char message[JMSG_LENGTH_MAX];
-  bool strict;
-  int max_scans;
-};
-
-ErrorState* errorState(j_common_ptr cinfo) { return reinterpret_cast<ErrorState*>(cinfo->err); }
-
-void onErrorExit(j_common_ptr cinfo) {
-  ErrorState* e = errorState(cinfo);
-  (*cinfo->err->format_message)(cinfo, e->message);
-  std::longjmp(e->jump, 1);
-}
-
-void onEmitMessage(j_common_ptr cinfo, int msg_level) {
-  if (msg_level >= 0) return;  // trace messages
-  ErrorState* e = errorState(cinfo);
-  e->mgr.num_warnings++;
-  if (e->strict) {
-    (*cinfo->err->format_message)(cinfo, e->message);
-    std::longjmp(e->jump, 1);
-  }
-}
-
-void onOutputMessage(j_common_ptr) {}  // never print to stderr
-
-void onProgress(j_common_ptr cinfo) {
-  if (!cinfo->is_decompressor) return;
-  const j_decompress_ptr d = reinterpret_cast<j_decompress_ptr>(cinfo);
-  ErrorState* e = errorState(cinfo);
-  if (d->input_scan_number > e->max_scans) {
-    std::snprintf(e->message, sizeof(e->message), "more than %d scans", e->max_scans);
-    std::longjmp(e->jump, 1);
-  }
-}
-
-void initErrorState(ErrorState* e, bool strict, int max_scans) {
-  jpeg_std_error(&e->mgr);
-  e->mgr.error_exit = onErrorExit;
-  e->mgr.emit_message = onEmitMessage;
-  e->mgr.output_message = onOutputMessage;
-  e->message[0] = '\0';
-  e->strict = strict;
-  e->max_scans = max_scans;
-}
+using detail::initLibjpegErrors;
+using ErrorState = detail::LibjpegErrors;
 
 enum class Outcome { kOk, kLibjpegError, kTooLarge, kUnsupported };
 
@@ -162,10 +115,10 @@ Status decodeJpeg(const uint8_t* data, size_t size, const JpegDecodeOptions& opt
   jpeg_decompress_struct cinfo;
   std::memset(&cinfo, 0, sizeof(cinfo));
   ErrorState err;
-  initErrorState(&err, options.strict, options.max_scans);
+  initLibjpegErrors(&err, options.strict, options.max_scans);
   jpeg_progress_mgr progress;
   std::memset(&progress, 0, sizeof(progress));
-  progress.progress_monitor = onProgress;
+  progress.progress_monitor = detail::libjpegScanLimit;
   cinfo.err = &err.mgr;
   Outcome o;
   try {
@@ -184,7 +137,7 @@ Status readJpegSize(const uint8_t* data, size_t size, int* width, int* height) {
   jpeg_decompress_struct cinfo;
   std::memset(&cinfo, 0, sizeof(cinfo));
   ErrorState err;
-  initErrorState(&err, false, 0);
+  initLibjpegErrors(&err);
   cinfo.err = &err.mgr;
   const Outcome o = headerInner(&cinfo, &err, data, size);
   if (o == Outcome::kOk) {
@@ -203,7 +156,7 @@ Status encodeJpeg(const uint8_t* bgr, int width, int height, size_t step, int qu
   jpeg_compress_struct cinfo;
   std::memset(&cinfo, 0, sizeof(cinfo));
   ErrorState err;
-  initErrorState(&err, false, 0);
+  initLibjpegErrors(&err);
   cinfo.err = &err.mgr;
   unsigned char* buf = nullptr;
   unsigned long buf_size = 0;

@@ -27,6 +27,8 @@ constexpr size_t kReadBudget = 4u << 20;  // per connection per poll(), so that 
 constexpr size_t kMaxPingsInFlight = 16;
 constexpr int64_t kFpsWindowNs = 2'000'000'000;
 constexpr uint32_t kMaxMaxPayload = 256u << 20;
+constexpr int kAcceptsPerPoll = 64;  // so that a flood of connections cannot starve reading the others
+constexpr int kListenBacklog = 64;
 
 int64_t monotonicNs() {
   timespec ts;
@@ -64,6 +66,27 @@ std::string peerName(const sockaddr_storage& addr) {
   return "?";
 }
 
+// Whom an unauthenticated slot is charged to: the IPv4 address, or the IPv6 /64 prefix (one host can hold a whole
+// /64 of addresses); an IPv4-mapped IPv6 address counts as its IPv4 address.
+std::string addressKey(const sockaddr_storage& addr) {
+  char host[INET6_ADDRSTRLEN] = "?";
+  if (addr.ss_family == AF_INET) {
+    inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(&addr)->sin_addr, host, sizeof(host));
+    return host;
+  }
+  if (addr.ss_family == AF_INET6) {
+    in6_addr a = reinterpret_cast<const sockaddr_in6*>(&addr)->sin6_addr;
+    if (IN6_IS_ADDR_V4MAPPED(&a)) {
+      inet_ntop(AF_INET, &a.s6_addr[12], host, sizeof(host));
+      return host;
+    }
+    std::memset(&a.s6_addr[8], 0, 8);
+    inet_ntop(AF_INET6, &a, host, sizeof(host));
+    return std::string(host) + "/64";
+  }
+  return "?";
+}
+
 ByeCode byeCodeFor(StatusCode c) {
   switch (c) {
     case StatusCode::kAuthFailed: return ByeCode::kAuthFailed;
@@ -89,16 +112,18 @@ void setSocketOptions(int fd) {
 struct Connection {
   enum class State { kHandshake, kSource, kClosing, kDead };
 
-  Connection(uint64_t id_, int fd_, std::string peer_, const ServerOptions& o)
+  Connection(uint64_t id_, int fd_, std::string peer_, std::string address_, const ServerOptions& o)
       : id(id_),
         fd(fd_),
         peer(std::move(peer_)),
+        address(std::move(address_)),
         session(o.key, o.server_id, o.max_payload, static_cast<uint32_t>(o.ping_interval_ns / 1'000'000)),
         parser(kHandshakeMaxPayload) {}
 
   uint64_t id;
   int fd;
   std::string peer;
+  std::string address;  // addressKey(): what its unauthenticated slot is charged to
   State state = State::kHandshake;
   ServerSession session;
   Parser parser;
@@ -107,6 +132,7 @@ struct Connection {
   bool write_shut = false;
   int64_t accepted_ns = 0;
   int64_t last_message_ns = 0;
+  int64_t last_frame_ns = 0;  // the source: its last frame (or when it authenticated)
   int64_t next_ping_ns = 0;
   int64_t closing_deadline_ns = 0;
   std::deque<uint64_t> pings_in_flight;  // t1 of PINGs not answered yet
@@ -269,7 +295,10 @@ struct Server::Impl {
     c->last_message_ns = t;
     switch (ev.kind) {
       case ServerEvent::Kind::kAuthenticated: return onAuthenticated(c, &ev, t);
-      case ServerEvent::Kind::kFrame: deliver(c, std::move(ev.frame), t); break;
+      case ServerEvent::Kind::kFrame:
+        c->last_frame_ns = t;
+        deliver(c, std::move(ev.frame), t);
+        break;
       case ServerEvent::Kind::kPong: onPong(c, ev.pong, t); break;
       case ServerEvent::Kind::kBye:
         hardClose(c,
@@ -284,7 +313,8 @@ struct Server::Impl {
 
   Status onAuthenticated(Connection* c, ServerEvent* ev, int64_t t) {
     if (source != nullptr && source != c) {
-      const int64_t silent = t - source->last_message_ns;
+      // Silent = no frame: a phone that answers PINGs but sends no frames holds the stream as little as a dead one.
+      const int64_t silent = t - source->last_frame_ns;
       if (silent < o.takeover_silence_ns) {
         updateStats([](ServerStats& s) { ++s.busy_rejections; });
         closeWithBye(c, ByeCode::kBusy,
@@ -293,13 +323,14 @@ struct Server::Impl {
       }
       updateStats([](ServerStats& s) { ++s.takeovers; });
       closeWithBye(source, ByeCode::kReplaced,
-                   "silent for " + std::to_string(silent / 1'000'000) + " ms, replaced by " + c->name(),
+                   "no frame for " + std::to_string(silent / 1'000'000) + " ms, replaced by " + c->name(),
                    LogLevel::kWarn);
     }
     c->state = Connection::State::kSource;
     c->session_number = ++session_counter;
     c->parser.setMaxPayload(c->session.receiveLimit());
     c->next_ping_ns = t;  // sync the clock right away
+    c->last_frame_ns = t;  // its first frame is due within takeover_silence_ns
     source = c;
     clock_sync.reset();
     updateStats([&](ServerStats& s) {
@@ -401,8 +432,30 @@ struct Server::Impl {
     }
   }
 
+  // The unauthenticated connection to close for a newcomer from `address` when every slot is taken: the oldest of
+  // the address holding the most slots, or, when the newcomer's own address holds as many as any, the oldest of its
+  // own. So a peer that fills the slots (however fast it reconnects) only ever displaces its own connections or
+  // those of an address holding more, and a phone from another address always gets in: it displaces the flooder's
+  // oldest and is itself displaced only by an address holding fewer slots than its one, i.e. only when the slots
+  // are spread over max_pending addresses or more.
+  Connection* evictionVictim(const std::string& address) const {
+    std::map<std::string, size_t> count;
+    for (const auto& c : conns)
+      if (c->state == Connection::State::kHandshake) ++count[c->address];
+    size_t most = 0;
+    for (const auto& [a, n] : count) most = std::max(most, n);
+    const size_t own = count.count(address) ? count.at(address) : 0;
+    Connection* victim = nullptr;
+    for (const auto& c : conns) {
+      if (c->state != Connection::State::kHandshake) continue;
+      const bool candidate = own >= most ? c->address == address : count.at(c->address) == most;
+      if (candidate && (!victim || c->accepted_ns < victim->accepted_ns)) victim = c.get();
+    }
+    return victim;
+  }
+
   void acceptAll() {
-    for (;;) {
+    for (int accepted = 0; accepted < kAcceptsPerPoll; ++accepted) {
       sockaddr_storage addr;
       socklen_t len = sizeof(addr);
       const int fd = ::accept4(listen_fd, reinterpret_cast<sockaddr*>(&addr), &len, SOCK_NONBLOCK | SOCK_CLOEXEC);
@@ -411,18 +464,26 @@ struct Server::Impl {
         if (errno != EAGAIN && errno != EWOULDBLOCK) log(LogLevel::kWarn, "accept failed: " + errnoText(errno));
         return;
       }
-      const std::string peer = peerName(addr);
+      const std::string peer = peerName(addr), address = addressKey(addr);
       updateStats([](ServerStats& s) { ++s.connections; });
       size_t pending = 0;
       for (const auto& c : conns) pending += c->state == Connection::State::kHandshake ? 1 : 0;
       if (pending >= o.max_pending) {
-        updateStats([](ServerStats& s) { ++s.rejected_pending; });
-        log(LogLevel::kWarn, peer + ": refused: " + std::to_string(pending) + " unauthenticated connections already");
-        ::close(fd);
-        continue;
+        Connection* victim = evictionVictim(address);
+        updateStats([](ServerStats& s) { ++s.evicted_pending; });
+        log(LogLevel::kWarn, victim->name() + ": evicted: " + std::to_string(pending) +
+                                 " unauthenticated connections, " + peer + " is new");
+        // BYE without lingering: an evicted peer must not hold a descriptor for linger_ns (a flood would pile them
+        // up). The kernel still sends the BYE before the FIN.
+        Bye bye;
+        bye.code = static_cast<uint16_t>(ByeCode::kTimeout);
+        bye.reason = "evicted: " + std::to_string(pending) + " unauthenticated connections, yours was the oldest";
+        const std::vector<uint8_t> msg = encodeBye(bye);
+        if (victim->pendingOut() == 0) (void)::send(victim->fd, msg.data(), msg.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+        closeNow(victim);
       }
       setSocketOptions(fd);
-      auto c = std::make_unique<Connection>(next_id++, fd, peer, o);
+      auto c = std::make_unique<Connection>(next_id++, fd, peer, address, o);
       c->accepted_ns = now();
       c->last_message_ns = c->accepted_ns;
       log(LogLevel::kDebug, peer + ": connected");
@@ -555,7 +616,7 @@ Status Server::start() {
     int zero = 0;  // "::" also accepts IPv4
     setsockopt(fd, IPPROTO_IPV6, IPV6_V6ONLY, &zero, sizeof(zero));
   }
-  if (::bind(fd, res->ai_addr, res->ai_addrlen) != 0 || ::listen(fd, 8) != 0) {
+  if (::bind(fd, res->ai_addr, res->ai_addrlen) != 0 || ::listen(fd, kListenBacklog) != 0) {
     const int e = errno;
     freeaddrinfo(res);
     ::close(fd);

@@ -8,6 +8,8 @@
 
 #include <jpeglib.h>
 
+#include "../common/libjpeg_error.h"
+
 namespace uni_nav {
 namespace privacy {
 
@@ -32,27 +34,9 @@ uint16_t scaled(uint16_t base, int quality) {
   return static_cast<uint16_t>(v);
 }
 
-// See src/phone/jpeg.cpp: libjpeg's error_exit longjmps back into the *Inner function that called setjmp; those hold
-// only trivially destructible locals, the libjpeg structs live in the caller's frame.
-struct ErrorState {
-  jpeg_error_mgr mgr;  // first: libjpeg hands &mgr around as cinfo->err
-  std::jmp_buf jump;
-  char message[JMSG_LENGTH_MAX];
-};
-
-void onErrorExit(j_common_ptr cinfo) {
-  ErrorState* e = reinterpret_cast<ErrorState*>(cinfo->err);
-  (*cinfo->err->format_message)(cinfo, e->message);
-  std::longjmp(e->jump, 1);
-}
-void onOutputMessage(j_common_ptr) {}
-
-void initErrorState(ErrorState* e) {
-  jpeg_std_error(&e->mgr);
-  e->mgr.error_exit = onErrorExit;
-  e->mgr.output_message = onOutputMessage;
-  e->message[0] = '\0';
-}
+// src/common/libjpeg_error.h: libjpeg's error_exit longjmps back into the *Inner function that called setjmp; those
+// hold only trivially destructible locals, the libjpeg structs live in the caller's frame.
+using ErrorState = detail::LibjpegErrors;
 
 bool readInner(jpeg_decompress_struct* d, ErrorState* err, const uint8_t* data, size_t size, JpegFacts* out) {
   if (setjmp(err->jump) != 0) return false;
@@ -165,7 +149,7 @@ Status readJpegFacts(const uint8_t* data, size_t size, JpegFacts* out) {
   if (!data || size < 4) return Status(StatusCode::kInvalidArgument, "JPEG: no data");
   jpeg_decompress_struct d;
   ErrorState err;
-  initErrorState(&err);
+  detail::initLibjpegErrors(&err);
   d.err = &err.mgr;
   const bool ok = readInner(&d, &err, data, size, out);
   jpeg_destroy_decompress(&d);
@@ -188,7 +172,7 @@ Status encodeLike(const uint8_t* bgr, int width, int height, size_t step, const 
     return Status(StatusCode::kInvalidArgument, "encodeLike: quality must be 0 (the source's) or 1..100");
   jpeg_compress_struct c;
   ErrorState err;
-  initErrorState(&err);
+  detail::initLibjpegErrors(&err);
   c.err = &err.mgr;
   unsigned char* buf = nullptr;
   unsigned long size = 0;

@@ -6,8 +6,8 @@ the recording's own JPEG bytes, in order; image_raw 640x360 bgr8 and camera_info
 by 1/2 about pixel centres) with the same stamps; stamps increasing, at or before arrival and within 50 ms of it,
 ~33 ms apart; the clock offset in /diagnostics within 2 ms of the simulated 12.345 s. Meanwhile adversaries on the
 same port (a correctly keyed second phone: BYE busy; a wrong key: BYE authentication failed, counted; garbage,
-an oversized length, a bad version: BYE protocol error / too large; a stalled handshake and a flood of
-unauthenticated connections: timeouts, refused) must not disturb the source nor get a byte published. After the
+an oversized length, a bad version: BYE protocol error / too large; a stalled handshake and more unauthenticated
+connections than slots: timeouts, the oldest evicted) must not disturb the source nor get a byte published. After the
 stream: camera/stale within ~stale_timeout + 0.5 s, and deadman_mux_node (armed by this script's Joy and policy)
 disarms naming /camera/stale.
 Phase 2, this script is the phone (phone_clients.py, from the protocol document): frames flow again; an exact replay,
@@ -94,7 +94,7 @@ class Recorder:
         self.comp, self.raw, self.info, self.stale, self.diag, self.mux = [], [], [], [], [], []
         rospy.Subscriber("/camera/image_raw/compressed", CompressedImage, self.on_comp, queue_size=200,
                          buff_size=1 << 25)
-        rospy.Subscriber("/camera/image_raw", Image, self.on_raw, queue_size=20, buff_size=1 << 26)
+        self.raw_sub = rospy.Subscriber("/camera/image_raw", Image, self.on_raw, queue_size=20, buff_size=1 << 26)
         rospy.Subscriber("/camera/camera_info", CameraInfo, self.on_info, queue_size=200)
         rospy.Subscriber("/camera/stale", Bool, self.on_stale, queue_size=100)
         rospy.Subscriber("/diagnostics", DiagnosticArray, self.on_diag, queue_size=100)
@@ -341,8 +341,9 @@ class PhoneStreamTest(unittest.TestCase):
         small = pc.frame_payload(1, 1, pc.fake_jpeg(MARKER + b"pre-auth", 60))
         bye, _, _ = pc._hostile(HOST, port, pc.message(pc.FRAME, small, bytes(32)))
         self.assertBye(bye, pc.BYE_PROTOCOL, "expected AUTH", "FRAME before AUTH")
-        # A stalled handshake (half an AUTH) plus idle connections up to the limit of 4 unauthenticated ones:
-        # the 5th is closed on accept without HELLO; all 4 time out with BYE timeout after ~3 s.
+        # A stalled handshake (half an AUTH) plus idle connections up to the limit of 4 unauthenticated ones: a 5th
+        # (from the same address) evicts the oldest, the stalled one (BYE timeout "evicted", at once), and is served
+        # a HELLO; it and the other 3 time out with BYE timeout after ~3 s.
         results = {}
 
         def stall(i, data):
@@ -357,13 +358,17 @@ class PhoneStreamTest(unittest.TestCase):
         time.sleep(0.3)
         extra = pc.connect_socket(HOST, port)
         try:
-            bye, _, seen = pc.read_until_close(extra, 3.0)
+            bye, secs, seen = pc.read_until_close(extra, 6.0)
         finally:
             extra.close()
-        self.assertEqual((bye, seen), (None, []), "a 5th unauthenticated connection was served")
+        self.assertEqual(seen[:1], [pc.HELLO], "the 5th unauthenticated connection was not served")
+        self.assertBye(bye, pc.BYE_TIMEOUT, "no valid AUTH", "5th unauthenticated connection")
         for t in threads:
             t.join(15.0)
-        for i in range(4):
+        bye, secs, _ = results[0]
+        self.assertBye(bye, pc.BYE_TIMEOUT, "evicted", "the oldest unauthenticated connection")
+        self.assertLess(secs, 2.0)
+        for i in (1, 2, 3):
             bye, secs, _ = results[i]
             self.assertBye(bye, pc.BYE_TIMEOUT, "no valid AUTH", "stalled handshake %d" % i)
             self.assertGreater(secs, 2.0)
@@ -648,6 +653,25 @@ class PhoneStreamTest(unittest.TestCase):
         self.assertEqual(rec.get("raw", t0), [])
         self.assertFalse([s for s in rec.get("stale", t0) if s[1] is False], "camera/stale false without an image")
         self.assertEqual(rec.get("comp", t0), [], "undecodable frames published on image_raw/compressed")
+
+    def test_4_corrupt_body_without_raw_subscribers(self):
+        """With nobody on camera/image_raw, a frame whose JPEG headers are fine but whose body is not still has to
+        decode (at 1/8 scale) before it is published: nothing on image_raw/compressed, camera/stale stays true."""
+        rec = self.rec
+        rec.raw_sub.unregister()
+        self.assertTrue(wait_for(lambda: rec.stale_value() is True, 15.0))
+        time.sleep(1.0)  # the receiver sees the subscriber gone
+        diag = rec.last_diag(Recorder.now() - 1.0) or {}
+        errors_before = int(diag.get("decode errors", "0"))
+        t0 = Recorder.now()
+        c = pc.PhoneClient(HOST, self.port, self.key, b"py-corrupt-body").connect()
+        c.stream([pc.corrupt_body_jpeg(MARKER + b"corrupt-%d" % i, i) for i in range(30)])
+        c.close()
+        time.sleep(0.5)
+        diag = rec.last_diag(Recorder.now() - 0.3)
+        self.assertGreaterEqual(int(diag["decode errors"]) - errors_before, 10, diag)
+        self.assertEqual(rec.get("comp", t0), [], "frames with a corrupt body published on image_raw/compressed")
+        self.assertFalse([s for s in rec.get("stale", t0) if s[1] is False], "camera/stale false on corrupt frames")
 
 
 if __name__ == "__main__":

@@ -46,14 +46,17 @@ class Closed(Exception):
 # ---- primitives ----
 
 def load_key(path):
-    """The pre-shared key of a key file: hex digits (whitespace ignored, >= 32 digits) as bytes, else the raw bytes."""
+    """The pre-shared key of a key file (docs/phone-protocol.md, "Key file"): hex text (hex digits and whitespace
+    only, an even number of digits, >= 16 bytes) decoded; otherwise raw bytes (>= 16, not printable text) as they are.
+    Raises ValueError for anything else, as the receiver refuses it."""
     raw = open(path, "rb").read()
     text = b"".join(raw.split())
-    try:
-        if len(text) >= 32 and len(text) % 2 == 0:
-            return bytes.fromhex(text.decode("ascii"))
-    except (ValueError, UnicodeDecodeError):
-        pass
+    if raw and all(c in b"0123456789abcdefABCDEF \t\n\r\v\f" for c in raw):
+        if len(text) % 2 or len(text) < 32:
+            raise ValueError("%s: hex key of %d digits (an even number >= 32 needed)" % (path, len(text)))
+        return bytes.fromhex(text.decode("ascii"))
+    if len(raw) < 16 or all(0x20 <= c < 0x7F for c in text):
+        raise ValueError("%s: neither a hex key nor >= 16 raw random bytes" % path)
     return raw
 
 
@@ -106,6 +109,23 @@ def mark_jpeg(jpeg, marker):
     """A real JPEG with a COM segment holding `marker` inserted after SOI (still decodes, carries the marker)."""
     assert jpeg[:2] == b"\xff\xd8"
     return jpeg[:2] + b"\xff\xfe" + struct.pack(">H", len(marker) + 2) + marker + jpeg[2:]
+
+
+def corrupt_body_jpeg(marker, seed, size=(320, 240)):
+    """A real JPEG's headers (SOI .. SOS, with a COM segment holding `marker`) followed by random entropy-coded data
+    (no 0xFF, so no markers) and EOI: readable dimensions, an undecodable image."""
+    import io
+    import random
+    from PIL import Image
+    rnd = random.Random(seed)
+    buf = io.BytesIO()
+    Image.frombytes("RGB", size, bytes(rnd.getrandbits(8) for _ in range(size[0] * size[1] * 3))).save(
+        buf, "JPEG", quality=85)
+    good = buf.getvalue()
+    sos = good.index(b"\xff\xda")
+    body = sos + 2 + struct.unpack(">H", good[sos + 2:sos + 4])[0]
+    junk = bytes(rnd.randrange(255) for _ in range(len(good) - body - 2))
+    return mark_jpeg(good[:body] + junk + b"\xff\xd9", marker)
 
 
 # ---- reading ----

@@ -115,12 +115,40 @@ TEST(KeyFile, HexAndRawKeys) {
   EXPECT_EQ(key[0], 0x00);
   EXPECT_EQ(key[15], 0xff);
   EXPECT_FALSE(readable);
-  ASSERT_TRUE(loadKeyFile(writeFile("k.raw", "a passphrase that is long enough", 0644), &key, &readable).isOk());
-  EXPECT_EQ(std::string(key.begin(), key.end()), "a passphrase that is long enough");
+  // Raw binary: the bytes exactly (here with a newline inside and at the end: taken as they are).
+  std::string binary;
+  for (int i = 0; i < 20; ++i) binary.push_back(static_cast<char>(0x80 + 7 * i));
+  binary += "\n";
+  ASSERT_TRUE(loadKeyFile(writeFile("k.raw", binary, 0644), &key, &readable).isOk());
+  EXPECT_EQ(std::string(key.begin(), key.end()), binary);
   EXPECT_TRUE(readable);
-  const Status s = loadKeyFile(writeFile("k.short", "short"), &key);
+  // Uppercase hex and CRLF line ends are hex text too.
+  ASSERT_TRUE(loadKeyFile(writeFile("k.upper", "00112233445566778899AABBCCDDEEFF\r\n"), &key).isOk());
+  EXPECT_EQ(key.size(), 16u);
+  EXPECT_EQ(key[15], 0xff);
+}
+
+TEST(KeyFile, RefusesWhatNoPhoneWouldReproduce) {
+  std::vector<uint8_t> key = {1, 2, 3};
+  // `openssl rand -hex 8`: 16 hex digits and a newline, 8 bytes of key. Used to be taken as 17 raw bytes.
+  Status s = loadKeyFile(writeFile("k.hex8", "0123456789abcdef\n"), &key);
   EXPECT_EQ(s.code, StatusCode::kInvalidArgument);
-  EXPECT_NE(s.message.find("openssl rand"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("decodes to 8 bytes"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("openssl rand -hex 32"), std::string::npos) << s.message;
+  EXPECT_EQ(key, (std::vector<uint8_t>{1, 2, 3}));  // untouched on failure
+  s = loadKeyFile(writeFile("k.odd", "00112233445566778899aabbccddeeff0\n"), &key);
+  EXPECT_EQ(s.code, StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message.find("odd number"), std::string::npos) << s.message;
+  // Text that is not hex: a passphrase, or a hex key with a typo, would become the key with its newline.
+  for (const char* text : {"a passphrase that is long enough\n", "00112233445566778899aabbccddeefg\n"}) {
+    s = loadKeyFile(writeFile("k.text", text), &key);
+    EXPECT_EQ(s.code, StatusCode::kInvalidArgument) << text;
+    EXPECT_NE(s.message.find("neither a hex key"), std::string::npos) << s.message;
+  }
+  s = loadKeyFile(writeFile("k.short", std::string("\x01\x02\xff", 3)), &key);
+  EXPECT_EQ(s.code, StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message.find("raw key has 3 bytes"), std::string::npos) << s.message;
+  EXPECT_EQ(loadKeyFile(writeFile("k.empty", ""), &key).code, StatusCode::kInvalidArgument);
   EXPECT_EQ(loadKeyFile("/nonexistent/key", &key).code, StatusCode::kIoError);
 }
 

@@ -882,6 +882,38 @@ TEST(PhoneJpeg, CorruptDataIsAnErrorNotACrash) {
   EXPECT_GT(errors, 0);
 }
 
+// What the receiver checks before publishing a frame nobody decodes (phone_receiver_node): a JPEG whose headers
+// are fine but whose entropy-coded body is not passes readJpegSize and fails a 1/8-scale decode.
+TEST(PhoneJpeg, CorruptBodyBehindAValidHeaderFailsTheEighthScaleCheck) {
+  const Bytes good = makeTestJpeg(320, 240);
+  size_t sos = 0;
+  for (size_t i = 2; i + 3 < good.size(); ++i)
+    if (good[i] == 0xFF && good[i + 1] == 0xDA) {
+      sos = i;
+      break;
+    }
+  ASSERT_GT(sos, 0u);
+  const size_t body = sos + 2 + ((good[sos + 2] << 8) | good[sos + 3]);
+  JpegDecodeOptions eighth;
+  eighth.scale_denom = 8;
+  Image im;
+  ASSERT_TRUE(decodeJpeg(good.data(), good.size(), eighth, &im));
+  EXPECT_EQ(im.width, 40);
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 20; ++trial) {
+    Bytes bad(good.begin(), good.begin() + static_cast<long>(body));
+    const size_t n = trial % 2 ? good.size() - body - 2 : (good.size() - body) / 3;  // as long, or truncated
+    for (size_t k = 0; k < n; ++k) bad.push_back(static_cast<uint8_t>(rng() % 255));  // no 0xFF: no markers
+    bad.push_back(0xFF);
+    bad.push_back(0xD9);
+    int w = 0, h = 0;
+    EXPECT_TRUE(readJpegSize(bad.data(), bad.size(), &w, &h));
+    EXPECT_EQ(w, 320);
+    const Status s = decodeJpeg(bad.data(), bad.size(), eighth, &im);
+    EXPECT_EQ(s.code, StatusCode::kDecodeError) << "trial " << trial;
+  }
+}
+
 TEST(PhoneJpeg, LimitsAndArguments) {
   const Bytes jpeg = makeTestJpeg(64, 48);
   JpegDecodeOptions o;

@@ -542,24 +542,178 @@ TEST(PhoneServer, HandshakeTimeoutAndPendingLimit) {
   o.handshake_timeout_ns = 300 * kMs;
   Harness h(o);
   const int a = rawConnect(h.port());
+  ASSERT_TRUE(h.waitFor([&] { return h.stats().connections == 1; }));
   const int b = rawConnect(h.port());
   ASSERT_TRUE(h.waitFor([&] { return h.stats().connections == 2; }));
-  const int c = rawConnect(h.port());  // over the limit: closed at once, without a HELLO
+  const int c = rawConnect(h.port());  // over the limit, same address: the oldest (a) makes room
   bool closed = false;
-  auto msgs = readUntilClosed(c, 1000, &closed);
+  auto msgs = readUntilClosed(a, 1000, &closed);
   EXPECT_TRUE(closed);
-  EXPECT_TRUE(msgs.empty());
-  EXPECT_EQ(h.stats().rejected_pending, 1u);
-  // The silent ones time out.
-  msgs = readUntilClosed(a, 2000, &closed);
-  EXPECT_TRUE(closed);
-  EXPECT_NE(byeReason(msgs).find("no valid AUTH within 300 ms"), std::string::npos) << byeReason(msgs);
+  EXPECT_NE(byeReason(msgs).find("evicted"), std::string::npos) << byeReason(msgs);
+  EXPECT_EQ(h.stats().evicted_pending, 1u);
+  // The silent ones left time out; c got its HELLO.
   msgs = readUntilClosed(b, 2000, &closed);
   EXPECT_TRUE(closed);
+  EXPECT_NE(byeReason(msgs).find("no valid AUTH within 300 ms"), std::string::npos) << byeReason(msgs);
+  msgs = readUntilClosed(c, 2000, &closed);
+  EXPECT_TRUE(closed);
+  ASSERT_FALSE(msgs.empty());
+  EXPECT_EQ(msgs.front().type, MessageType::kHello);
   ::close(a);
   ::close(b);
   ::close(c);
   EXPECT_TRUE(h.waitFor([&] { return h.stats().timeouts == 2; }));
+}
+
+// Time from the phone's first connect() to its AUTH_OK (seconds), retrying like a phone app (0.1 s apart here)
+// until `limit_s`; negative when it never got in.
+double timeToAdmit(Client* phone, double limit_s, std::string* last_error) {
+  const auto t0 = Clock::now();
+  while (std::chrono::duration<double>(Clock::now() - t0).count() < limit_s) {
+    const Status s = phone->connect();
+    if (s) return std::chrono::duration<double>(Clock::now() - t0).count();
+    *last_error = s.describe();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return -1.0;
+}
+
+TEST(PhoneServer, SilentUnauthenticatedSlotsDoNotKeepThePhoneOut) {
+  ServerOptions o = Harness::defaults();
+  o.handshake_timeout_ns = 3000 * kMs;  // the default: the old limit kept the phone out this long
+  Harness h(o);
+  std::vector<int> silent;
+  for (size_t i = 0; i < o.max_pending; ++i) silent.push_back(rawConnect(h.port()));
+  ASSERT_TRUE(h.waitFor([&] { return h.stats().connections == o.max_pending; }));
+  ClientOptions co = h.client();
+  co.local_address = "127.0.0.2";  // the phone: another host than the four silent peers
+  Client phone(co);
+  std::string error;
+  const double admit = timeToAdmit(&phone, 2.5, &error);
+  std::printf("time to admit with %zu silent connections: %.1f ms\n", o.max_pending, admit * 1e3);
+  ASSERT_GE(admit, 0.0) << error << "\n" << h.logs();
+  EXPECT_LT(admit, 1.0);
+  const Bytes jpeg = smallJpeg(12);
+  ASSERT_TRUE(phone.sendFrame(info(1), jpeg.data(), jpeg.size()));
+  EXPECT_TRUE(h.waitFor([&] { return h.frameCount() == 1; }));
+  EXPECT_EQ(h.stats().evicted_pending, 1u);
+  for (int fd : silent) ::close(fd);
+}
+
+// A flooder that reconnects as fast as it can from 127.0.0.1, keeping up to 200 connections open at once.
+class Flooder {
+ public:
+  explicit Flooder(uint16_t port) : thread_([this, port] { run(port); }) {}
+  ~Flooder() {
+    stop_ = true;
+    thread_.join();
+  }
+  uint64_t connections() const { return connections_; }
+
+ private:
+  void run(uint16_t port) {
+    std::vector<int> open;
+    sockaddr_in a;
+    std::memset(&a, 0, sizeof(a));
+    a.sin_family = AF_INET;
+    a.sin_port = htons(port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    while (!stop_) {
+      const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
+      if (fd >= 0) {
+        (void)::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+        open.push_back(fd);
+        ++connections_;
+      }
+      // Drop the ones the server closed (and the oldest beyond 200), then go again at once.
+      std::vector<pollfd> p;
+      for (int f : open) p.push_back(pollfd{f, POLLIN, 0});
+      (void)::poll(p.data(), p.size(), 0);
+      std::vector<int> keep;
+      uint8_t buf[512];
+      for (size_t i = 0; i < p.size(); ++i) {
+        bool gone = false;
+        if (p[i].revents & (POLLIN | POLLHUP | POLLERR)) gone = ::recv(p[i].fd, buf, sizeof(buf), MSG_DONTWAIT) <= 0;
+        if (gone) {
+          ::close(p[i].fd);
+        } else {
+          keep.push_back(p[i].fd);
+        }
+      }
+      const size_t excess = keep.size() > 200 ? keep.size() - 200 : 0;
+      for (size_t i = 0; i < excess; ++i) ::close(keep[i]);
+      open.assign(keep.begin() + static_cast<std::ptrdiff_t>(excess), keep.end());
+    }
+    for (int f : open) ::close(f);
+  }
+
+  std::atomic<bool> stop_{false};
+  std::atomic<uint64_t> connections_{0};
+  std::thread thread_;
+};
+
+TEST(PhoneServer, AReconnectingFlooderDoesNotKeepThePhoneOut) {
+  Harness h;  // 4 unauthenticated slots
+  Flooder flood(h.port());
+  ASSERT_TRUE(h.waitFor([&] { return h.stats().evicted_pending > 100; }, 5000)) << h.logs();
+  ClientOptions co = h.client();
+  co.local_address = "127.0.0.2";
+  const Bytes jpeg = smallJpeg(13);
+  double worst = 0.0;
+  for (int round = 0; round < 5; ++round) {
+    Client phone(co);
+    std::string error;
+    const double admit = timeToAdmit(&phone, 2.5, &error);
+    ASSERT_GE(admit, 0.0) << "round " << round << ": " << error;
+    worst = std::max(worst, admit);
+    ASSERT_TRUE(phone.sendFrame(info(static_cast<uint64_t>(round)), jpeg.data(), jpeg.size()));
+    ASSERT_TRUE(h.waitFor([&] { return h.frameCount() == static_cast<size_t>(round) + 1; }));
+    phone.close();
+    ASSERT_TRUE(h.waitFor([&] { return !h.stats().source_active; }));
+  }
+  const ServerStats st = h.stats();
+  std::printf("flooder: %llu connections, %llu evicted; phone admitted 5 times, worst %.1f ms\n",
+              static_cast<unsigned long long>(flood.connections()), static_cast<unsigned long long>(st.evicted_pending),
+              worst * 1e3);
+  EXPECT_LT(worst, 1.0);
+  EXPECT_EQ(st.sessions, 5u);
+}
+
+TEST(PhoneServer, ASourceThatOnlyAnswersPingsCountsAsSilent) {
+  ServerOptions o = Harness::defaults();
+  o.idle_timeout_ns = 5000 * kMs;
+  o.takeover_silence_ns = 300 * kMs;
+  Harness h(o);
+  ClientOptions ao = h.client();
+  ao.client_id = "frameless-phone";
+  Client a(ao);
+  ASSERT_TRUE(a.connect());
+  const Bytes jpeg = smallJpeg(14);
+  ASSERT_TRUE(a.sendFrame(info(1), jpeg.data(), jpeg.size()));
+  // Answers every PING, sends no frame: alive to the idle timeout, silent to the takeover rule.
+  std::atomic<bool> stop{false};
+  std::atomic<bool> replaced{false};
+  std::thread pinger([&] {
+    while (!stop) {
+      const Status s = a.service(20);
+      if (!s) {
+        replaced = s.message.find("replaced") != std::string::npos;
+        return;
+      }
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_GT(a.pingsAnswered(), 2u);
+  ClientOptions bo = h.client();
+  bo.client_id = "new-phone";
+  Client b(bo);
+  const Status s = b.connect();
+  EXPECT_TRUE(s) << s.describe() << "\n" << h.logs();
+  ASSERT_TRUE(h.waitFor([&] { return replaced.load(); }));
+  stop = true;
+  pinger.join();
+  EXPECT_EQ(h.stats().takeovers, 1u);
+  EXPECT_NE(h.logs().find("no frame for"), std::string::npos) << h.logs();
 }
 
 TEST(PhoneServer, BadOptionsRefused) {

@@ -37,8 +37,11 @@ CameraModel modelFromIntrinsics(int width, int height, double fx, double fy, dou
 /// Errors name the file and the key.
 Status loadCalibrationFile(const std::string& path, CameraModel* out);
 
-/// Reads a pre-shared key file: 32+ hex digits (whitespace ignored) are decoded; anything else is taken as raw bytes.
-/// Refuses keys shorter than kMinKeySize bytes. *world_readable is set when group or others may read the file.
+/// Reads a pre-shared key file (docs/phone-protocol.md, "Key file"). Either hex text: only hex digits (either case)
+/// and ASCII whitespace, which is ignored; an even number of digits, decoding to at least kMinKeySize bytes. Or raw
+/// binary: any other content, used byte for byte, at least kMinKeySize bytes and not printable text (a passphrase or
+/// a hex key with a typo would otherwise become a key no phone reproduces). Anything else is refused with the reason.
+/// *world_readable is set when group or others may read the file.
 Status loadKeyFile(const std::string& path, std::vector<uint8_t>* key, bool* world_readable = nullptr);
 
 }  // namespace phone

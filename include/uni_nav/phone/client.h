@@ -19,6 +19,7 @@ namespace phone {
 struct ClientOptions {
   std::string host = "127.0.0.1";  ///< name or address
   uint16_t port = 0;
+  std::string local_address;       ///< numeric address to connect from ("" = the system's choice)
   std::vector<uint8_t> key;
   std::string client_id = "uni_nav_phone";
   int connect_timeout_ms = 3000;  ///< TCP connect + handshake

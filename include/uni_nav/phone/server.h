@@ -6,10 +6,15 @@
 //
 // Policies (docs/phone-protocol.md):
 // - At most one active source: the one authenticated connection whose frames are delivered. A client that
-//   authenticates while a source is active gets BYE(busy) and is closed, unless the active source has sent nothing
-//   for takeover_silence_ns: then it is presumed dead (half-open) and the newcomer replaces it (BYE(replaced)).
-// - At most max_pending unauthenticated connections at once; more are closed on accept. Before authentication
-//   the parser limit is kHandshakeMaxPayload, so an unauthenticated peer makes the server buffer at most ~300 bytes.
+//   authenticates while a source is active gets BYE(busy) and is closed, unless the active source has sent no FRAME
+//   for takeover_silence_ns (answering PINGs does not count): then it is presumed dead (half-open) or stuck and the
+//   newcomer replaces it (BYE(replaced)).
+// - At most max_pending unauthenticated connections at once. A newcomer when all are taken evicts one: the oldest
+//   of the remote address (IPv6: /64) holding the most, or the oldest of its own address when that holds as many
+//   as any (BYE(timeout) "evicted"). A phone on an address of its own therefore always gets in at once, however
+//   the slots are used and however fast a flooder on fewer than max_pending addresses reconnects. Before
+//   authentication the parser limit is kHandshakeMaxPayload, so an unauthenticated peer makes the server buffer
+//   at most ~300 bytes.
 // - Timeouts: handshake_timeout_ns from accept to a verified AUTH; idle_timeout_ns without a complete message from
 //   the source (PINGs every ping_interval_ns make a live phone answer with PONGs, so a silent or half-open phone,
 //   or one stuck mid-frame, times out). A peer that does not read (our output over max_send_buffer) is closed.
@@ -68,7 +73,7 @@ struct ServerOptions {
 
 struct ServerStats {
   uint64_t connections = 0;          ///< accepted TCP connections
-  uint64_t rejected_pending = 0;     ///< closed on accept: too many unauthenticated connections
+  uint64_t evicted_pending = 0;      ///< unauthenticated connections closed to make room for a newcomer
   uint64_t sessions = 0;             ///< authenticated sessions that became the source
   uint64_t busy_rejections = 0;      ///< authenticated while another source was active
   uint64_t takeovers = 0;            ///< a silent source replaced by a new one
