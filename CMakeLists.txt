@@ -82,7 +82,7 @@ catkin_add_env_hooks(50.uni_nav SHELLS sh DIRECTORY ${PROJECT_SOURCE_DIR}/script
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_policy_core uni_nav_policy
-            uni_nav_privacy uni_nav_audit
+            uni_nav_privacy uni_nav_audit uni_nav_topomap_maker uni_nav_predict
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs visualization_msgs
                  message_runtime
   DEPENDS EIGEN3)
@@ -152,7 +152,7 @@ install(TARGETS uni_phone_sim RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATI
 # Navigation policies (GNM / ViNT / NoMaD): torch-free preprocessing, DDPM, context and topological-map logic
 # (uni_nav_policy_core), and the LibTorch runtime + step engine (uni_nav_policy). docs/policy-export.md.
 include(cmake/policy_core.cmake)
-add_library(uni_nav_policy src/policy/model.cpp src/policy/policy.cpp src/policy/topomap_io.cpp)
+add_library(uni_nav_policy src/policy/model.cpp src/policy/policy.cpp src/policy/topomap_io.cpp src/policy/runner.cpp)
 target_include_directories(uni_nav_policy PUBLIC include ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(uni_nav_policy PUBLIC uni_nav_policy_core ${OpenCV_LIBS}
                       PRIVATE ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
@@ -189,7 +189,7 @@ target_link_libraries(uni_mcap_bench uni_nav_mcap PkgConfig::ZSTD)
 
 # --- Thin ROS adapters. ----------------------------------------------------------------------------------------------
 add_library(uni_nav_ros src/ros/params.cpp src/ros/safe_spin.cpp src/ros/mcap_conversion.cpp src/ros/image_conversion.cpp
-            src/ros/recording_conversion.cpp)
+            src/ros/recording_conversion.cpp src/ros/frame_source.cpp)
 target_include_directories(uni_nav_ros PUBLIC include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(uni_nav_ros uni_nav_core uni_nav_mcap uni_nav_recording ${catkin_LIBRARIES} ${OpenCV_LIBS})
 add_dependencies(uni_nav_ros ${PROJECT_NAME}_generate_messages_cpp)
@@ -212,11 +212,9 @@ target_link_libraries(phone_receiver_node uni_nav_phone ${OpenCV_LIBS})
 uni_nav_node(policy_node)
 target_link_libraries(policy_node uni_nav_policy ${OpenCV_LIBS})
 
-add_executable(uni_predict src/tools/uni_predict.cpp)
-target_include_directories(uni_predict PRIVATE include ${catkin_INCLUDE_DIRS})
-target_link_libraries(uni_predict uni_nav_policy uni_nav_recording uni_nav_ros ${catkin_LIBRARIES})
-add_dependencies(uni_predict ${PROJECT_NAME}_generate_messages_cpp)
-install(TARGETS uni_predict uni_policy_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# uni_predict and its library uni_nav_predict; the policy runner's tests and the live/offline equality rostest.
+include(cmake/predict.cmake)
+install(TARGETS uni_policy_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 add_executable(mcap_to_bag src/tools/mcap_to_bag.cpp)
 target_link_libraries(mcap_to_bag uni_nav_ros uni_nav_mcap ${catkin_LIBRARIES})
@@ -413,7 +411,7 @@ if(CATKIN_ENABLE_TESTING)
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
   list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/replay_fixture.test test/rostest/replay_recording.test
        test/rostest/phone_stream.test test/rostest/phone_opencv.test test/rostest/policy_node.test
-       test/rostest/full_chain.test test/rostest/inspect_policy.test)
+       test/rostest/full_chain.test test/rostest/inspect_policy.test test/rostest/policy_replay.test)
   foreach(t ${UNI_NAV_ROSTESTS})
     add_rostest(${t} DEPENDENCIES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node
                 sim_chair_node)

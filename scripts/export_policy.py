@@ -351,6 +351,12 @@ def verify(model_type, eager, scripted, context_size, len_traj_pred):
             cond = scripted.condition(o, scripted.encode_goal(obs[:, 3 * c:], goal), mask)
             pairs = [(ref_c, cond), (ref_c, scripted(obs, goal, mask)), (ref_d, scripted.distance(cond)),
                      (ref_e, scripted.predict_noise(sample, t, ref_c))]
+            # The sampling loop's fast path: the conditioning of each timestep precomputed, one sample at a time.
+            for i in range(2):
+                film = scripted.diffusion_film(t, ref_c[i:i + 1])
+                for k in range(2):
+                    pairs.append((eager.noise_pred_net(sample[i:i + 1], t[k:k + 1], ref_c[i:i + 1]),
+                                  scripted.predict_noise_film(sample[i:i + 1], film[k])))
         for a, b in pairs:
             scale = max(1.0, a.abs().max().item())
             errs.append((a - b).abs().max().item() / scale)

@@ -654,6 +654,13 @@ class ConditionalResidualBlock1D(nn.Module):
         out = self.blocks[1](out)
         return out + self.residual_conv(x)
 
+    def forward_bias(self, x: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+        """forward() with cond_encoder(cond) given: bias [B or 1, out_channels, 1]."""
+        out = self.blocks[0](x)
+        out = out + bias
+        out = self.blocks[1](out)
+        return out + self.residual_conv(x)
+
 
 class ConditionalUnet1D(nn.Module):
     """diffusion_policy's ConditionalUnet1D without local conditioning and with cond_predict_scale False."""
@@ -719,6 +726,56 @@ class ConditionalUnet1D(nn.Module):
         x = self.final_conv(x)
         return x.transpose(1, 2)  # 'b t h -> b h t'
 
+    # The same network split in two for the sampling loop, where the conditioning is one vector and the timesteps are
+    # known in advance: film() computes, once per timestep, every residual block's conditioning term
+    # (cond_encoder(cat(step_embedding(t), global_cond)), the FiLM bias) concatenated in block order; forward_film()
+    # runs the convolutions with them. forward_film(sample, film(t, c)[i]) == forward(sample, t[i], c) (same ops on
+    # the same values, only not repeated per sample and per step).
+    def film(self, timesteps: torch.Tensor, global_cond: torch.Tensor) -> torch.Tensor:
+        """timesteps int64 [K], global_cond [1, cond] -> [K, sum of the blocks' out_channels]."""
+        global_feature = self.diffusion_step_encoder(timesteps)
+        global_feature = torch.cat([global_feature, global_cond.expand(timesteps.shape[0], -1)], dim=-1)
+        parts: List[torch.Tensor] = []
+        for level in self.down_modules:
+            parts.append(level[0].cond_encoder(global_feature).squeeze(-1))
+            parts.append(level[1].cond_encoder(global_feature).squeeze(-1))
+        for mid_module in self.mid_modules:
+            parts.append(mid_module.cond_encoder(global_feature).squeeze(-1))
+        for level in self.up_modules:
+            parts.append(level[0].cond_encoder(global_feature).squeeze(-1))
+            parts.append(level[1].cond_encoder(global_feature).squeeze(-1))
+        return torch.cat(parts, dim=1)
+
+    def forward_film(self, sample: torch.Tensor, film: torch.Tensor) -> torch.Tensor:
+        """sample [B, T, input_dim], film [F] (one row of film()) -> [B, T, input_dim]."""
+        x = sample.transpose(1, 2)
+        o = 0
+        h: List[torch.Tensor] = []
+        for level in self.down_modules:
+            c0 = level[0].out_channels
+            x = level[0].forward_bias(x, film[o:o + c0].view(1, c0, 1))
+            o += c0
+            c1 = level[1].out_channels
+            x = level[1].forward_bias(x, film[o:o + c1].view(1, c1, 1))
+            o += c1
+            h.append(x)
+            x = level[2](x)
+        for mid_module in self.mid_modules:
+            c = mid_module.out_channels
+            x = mid_module.forward_bias(x, film[o:o + c].view(1, c, 1))
+            o += c
+        for level in self.up_modules:
+            x = torch.cat((x, h.pop()), dim=1)
+            c0 = level[0].out_channels
+            x = level[0].forward_bias(x, film[o:o + c0].view(1, c0, 1))
+            o += c0
+            c1 = level[1].out_channels
+            x = level[1].forward_bias(x, film[o:o + c1].view(1, c1, 1))
+            o += c1
+            x = level[2](x)
+        x = self.final_conv(x)
+        return x.transpose(1, 2)
+
 
 class NoMaD(nn.Module):
     __constants__ = ["context_size", "len_traj_pred", "encoding_size"]
@@ -766,6 +823,16 @@ class NoMaD(nn.Module):
     def predict_noise(self, sample: torch.Tensor, timestep: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
         return self.noise_pred_net(sample, timestep, cond)
 
+    @torch.jit.export
+    def diffusion_film(self, timesteps: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
+        """The U-Net's conditioning at each timestep ([K] int64) for one conditioning vector ([1, E]): [K, F]."""
+        return self.noise_pred_net.film(timesteps, cond)
+
+    @torch.jit.export
+    def predict_noise_film(self, sample: torch.Tensor, film: torch.Tensor) -> torch.Tensor:
+        """predict_noise with the conditioning of one timestep precomputed (a row of diffusion_film)."""
+        return self.noise_pred_net.forward_film(sample, film)
+
 
 # --------------------------------------------------------------------------------------------------------
 # Scriptable wrappers (what export_policy.py saves).  Same parameter names as the models.
@@ -781,7 +848,7 @@ class ViNTPolicy(ViNT):
 
 class NoMaDPolicy(NoMaD):
     """TorchScript surface: forward(obs_img, goal_img, goal_mask) (= reference vision_encoder), encode_frames,
-    encode_goal, condition, distance, predict_noise."""
+    encode_goal, condition, distance, predict_noise, diffusion_film + predict_noise_film (the sampling loop's fast path)."""
 
     def forward(self, obs_img: torch.Tensor, goal_img: torch.Tensor, goal_mask: torch.Tensor) -> torch.Tensor:
         return self.vision_encoder(obs_img, goal_img, goal_mask)
@@ -790,7 +857,8 @@ class NoMaDPolicy(NoMaD):
 ENTRY_POINTS = {
     "gnm": ["forward", "encode_context", "encode_goal", "decode"],
     "vint": ["forward", "encode_frames", "encode_goal", "decode"],
-    "nomad": ["forward", "encode_frames", "encode_goal", "condition", "distance", "predict_noise"],
+    "nomad": ["forward", "encode_frames", "encode_goal", "condition", "distance", "predict_noise", "diffusion_film",
+              "predict_noise_film"],
 }
 
 

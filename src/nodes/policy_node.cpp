@@ -1,10 +1,12 @@
 // policy_node: GNM / ViNT / NoMaD on LibTorch (uni_nav::policy::Policy) between the camera and the waypoint
 // controller. See README.md, "ROS API".
 //
-// Camera callbacks only keep the newest message; a timer at ~rate (its own callback queue and thread, so inference
-// never delays the subscribers) decodes that one frame, runs a policy step and publishes waypoints stamped with the
-// frame's capture time, in ~base_frame. While frames are stale, the context is not full, no goal is set or tf is
-// missing, no waypoints are published (the controller then stops by its own timeout) and diagnostics say why.
+// Camera callbacks offer each message to the policy runner (uni_nav/policy/runner.h: it keeps the newest, decodes
+// only what a step uses); a timer at the grid times k / ~rate (its own callback queue and thread, so inference never
+// delays the subscribers) runs a policy step and publishes waypoints stamped with the frame's capture time, in
+// ~base_frame (the camera mount from tf, policy/camera_mount.h). uni_predict runs the same runner offline. While
+// frames are stale, the context is not full, no goal is set or tf is missing, no waypoints are published (the
+// controller then stops by its own timeout) and diagnostics say why.
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <nav_msgs/Path.h>
 #include <ros/callback_queue.h>
@@ -37,9 +39,11 @@
 #include "uni_nav/SetMode.h"
 #include "uni_nav/Waypoints.h"
 #include "uni_nav/policy/policy.h"
+#include "uni_nav/policy/runner.h"
 #include "uni_nav/policy/topomap_io.h"
 #include "uni_nav/ros/image_conversion.h"
 #include "uni_nav/ros/params.h"
+#include "uni_nav/ros/policy_conversion.h"
 
 namespace uni_nav {
 
@@ -51,10 +55,20 @@ double percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
 }
 
-cv::Mat toRgb(const sensor_msgs::CompressedImage& msg, std::string* why) {
-  return compressedToRgb(msg.data.data(), msg.data.size(), msg.format, why);
+policy::RunnerFrame runnerFrame(const sensor_msgs::CompressedImage::ConstPtr& msg) {
+  policy::RunnerFrame f;
+  f.stamp = msg->header.stamp.toSec();
+  f.frame_id = msg->header.frame_id;
+  f.decode = [msg](std::string* why) { return compressedToRgb(msg->data.data(), msg->data.size(), msg->format, why); };
+  return f;
 }
-cv::Mat toRgb(const sensor_msgs::Image& msg, std::string* why) { return rosImageToRgb(msg, why); }
+policy::RunnerFrame runnerFrame(const sensor_msgs::Image::ConstPtr& msg) {
+  policy::RunnerFrame f;
+  f.stamp = msg->header.stamp.toSec();
+  f.frame_id = msg->header.frame_id;
+  f.decode = [msg](std::string* why) { return rosImageToRgb(*msg, why); };
+  return f;
+}
 
 }  // namespace
 
@@ -78,8 +92,7 @@ struct NodeOptions {
 class PolicyNode {
  public:
   PolicyNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const NodeOptions& o, std::unique_ptr<policy::Policy> p)
-      : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_),
-        camera_rate_(policy_->options().context.mode == policy::ContextMode::kCameraRate) {
+      : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_), schedule_(o.rate), runner_(policy_.get()) {
     const auto& info = policy_->info();
     model_name_ = policy::toString(info.type);
     if (o_.image_transport == "compressed")
@@ -100,10 +113,11 @@ class PolicyNode {
     updater_.setHardwareID(policy_->model().deviceName());
     updater_.add("policy", this, &PolicyNode::diagnose);
 
-    // Inference on its own queue and thread: image callbacks keep only the newest frame meanwhile.
+    // Inference on its own queue and thread: image callbacks keep only the newest frame meanwhile. A one-shot timer
+    // re-armed for the next grid time after each step (the step schedule, StepSchedule).
     ros::NodeHandle step_nh(nh);
     step_nh.setCallbackQueue(&step_queue_);
-    timer_ = step_nh.createTimer(ros::Duration(1.0 / o_.rate), &PolicyNode::onStep, this);
+    timer_ = step_nh.createTimer(untilNextStep(ros::Time::now()), &PolicyNode::onStep, this, /*oneshot=*/true);
     step_thread_ = std::thread([this] {
       while (ros::ok()) step_queue_.callAvailable(ros::WallDuration(0.05));
     });
@@ -156,20 +170,8 @@ class PolicyNode {
 
  private:
   // --- inputs ---------------------------------------------------------------------------------------------------
-  void onCompressed(const sensor_msgs::CompressedImage::ConstPtr& msg) {
-    std::lock_guard<std::mutex> lock(input_mutex_);
-    latest_compressed_ = msg;
-    latest_raw_.reset();
-    ++frames_received_;
-    if (camera_rate_) pending_.push_back(msg);
-  }
-  void onRaw(const sensor_msgs::Image::ConstPtr& msg) {
-    std::lock_guard<std::mutex> lock(input_mutex_);
-    latest_raw_ = msg;
-    latest_compressed_.reset();
-    ++frames_received_;
-    if (camera_rate_) pending_raw_.push_back(msg);
-  }
+  void onCompressed(const sensor_msgs::CompressedImage::ConstPtr& msg) { runner_.offer(runnerFrame(msg)); }
+  void onRaw(const sensor_msgs::Image::ConstPtr& msg) { runner_.offer(runnerFrame(msg)); }
   void onInfo(const sensor_msgs::CameraInfo::ConstPtr& msg) {
     std::lock_guard<std::mutex> lock(input_mutex_);
     camera_info_ = msg;
@@ -239,65 +241,33 @@ class PolicyNode {
   }
 
   // --- the step -------------------------------------------------------------------------------------------------
+  ros::Duration untilNextStep(const ros::Time& now) const {
+    return ros::Duration(std::max(1e-4, schedule_.next(now.toSec()) - now.toSec()));
+  }
+
   void onStep(const ros::TimerEvent&) {
-    sensor_msgs::CompressedImage::ConstPtr compressed;
-    sensor_msgs::Image::ConstPtr raw;
-    std::vector<sensor_msgs::CompressedImage::ConstPtr> pending;
-    std::vector<sensor_msgs::Image::ConstPtr> pending_raw;
+    const ros::Time now = ros::Time::now();
+    timer_.stop();
+    timer_.setPeriod(untilNextStep(now));
+    timer_.start();
     sensor_msgs::CameraInfo::ConstPtr info;
     {
       std::lock_guard<std::mutex> lock(input_mutex_);
-      compressed = latest_compressed_;
-      raw = latest_raw_;
-      pending.swap(pending_);
-      pending_raw.swap(pending_raw_);
       info = camera_info_;
     }
-    const ros::Time now = ros::Time::now();
-    if (!last_now_.isZero() && now < last_now_) {
-      std::lock_guard<std::mutex> lock(policy_mutex_);
-      policy_->reset();
-      ROS_WARN("policy_node: time jumped backwards (%.3f -> %.3f s): context and caches cleared", last_now_.toSec(),
-               now.toSec());
-    }
-    last_now_ = now;
-
-    std::string why;
-    cv::Mat newest_rgb;
-    std::string frame_id;
-    ros::Time stamp;
+    policy::RunnerStep rs;
     {
       std::lock_guard<std::mutex> lock(policy_mutex_);
-      const bool camera_rate = camera_rate_;
-      auto feed = [&](const auto& msg) {
-        if (!msg || (msg->header.seq == fed_seq_ && msg->header.stamp == fed_stamp_)) return;
-        cv::Mat rgb = toRgb(*msg, &why);
-        fed_seq_ = msg->header.seq;
-        fed_stamp_ = msg->header.stamp;
-        if (rgb.empty()) {
-          ++bad_frames_;
-          return;
-        }
-        policy_->addFrame(msg->header.stamp.toSec(), rgb);
-        newest_rgb = rgb;
-        frame_id = msg->header.frame_id;
-        stamp = msg->header.stamp;
-      };
-      if (camera_rate) {
-        for (const auto& m : pending) feed(m);
-        for (const auto& m : pending_raw) feed(m);
-      } else if (compressed) {
-        feed(compressed);
-      } else if (raw) {
-        feed(raw);
+      rs = runner_.step(schedule_.due(now.toSec()));
+      last_ = rs.step;
+      if (!rs.newest_rgb.empty()) {
+        newest_rgb_ = rs.newest_rgb;
+        newest_frame_id_ = rs.frame_id;
       }
-      if (!newest_rgb.empty()) {
-        newest_rgb_ = newest_rgb;
-        newest_frame_id_ = frame_id;
-      }
-      last_ = policy_->step(now.toSec());
     }
-    if (!why.empty() && !last_.produced) last_.reason = why;
+    if (rs.clock_jumped)
+      ROS_WARN("policy_node: time jumped backwards (%.3f -> %.3f s): context and caches cleared", rs.jumped_from,
+               rs.time);
     ++steps_;
     if (!last_.produced) {
       noteReason(last_.reason);
@@ -311,32 +281,10 @@ class PolicyNode {
       return;
     }
     // Camera ground frame (x along the optical axis projected on the ground, y left, z up) -> base frame.
-    const tf2::Vector3 axis = tf2::Matrix3x3(base_from_camera.getRotation()) * tf2::Vector3(0, 0, 1);
-    const double yaw0 = std::atan2(axis.y(), axis.x());
-    const double c = std::cos(yaw0), s = std::sin(yaw0);
-    const double ox = base_from_camera.getOrigin().x(), oy = base_from_camera.getOrigin().y();
-    auto toBase = [&](const policy::MetricWaypoint& w) {
-      geometry_msgs::Pose p;
-      p.position.x = ox + c * w.x - s * w.y;
-      p.position.y = oy + s * w.x + c * w.y;
-      if (w.has_yaw) {
-        tf2::Quaternion q;
-        q.setRPY(0, 0, w.yaw + yaw0);
-        p.orientation = tf2::toMsg(q);
-      } else {
-        p.orientation.x = p.orientation.y = p.orientation.z = p.orientation.w = 0.0;  // no heading (NoMaD)
-      }
-      return p;
-    };
+    const policy::CameraMount mount = mountOf(base_from_camera);
+    auto toBase = [&](const std::vector<policy::MetricWaypoint>& w) { return policy::toBase(w, mount); };
     const ros::Time capture = ros::Time(last_.stamp);
-    Waypoints out;
-    out.header.stamp = capture;
-    out.header.frame_id = o_.base_frame;
-    for (const auto& w : last_.waypoints) out.poses.push_back(toBase(w));
-    out.track_index = static_cast<uint8_t>(last_.track_index);
-    out.distance = last_.distance;
-    out.model = model_name_;
-    out.reached_goal = last_.reached_goal;
+    const Waypoints out = toWaypointsMessage(last_, toBase(last_.waypoints), o_.base_frame, model_name_);
     waypoints_pub_.publish(out);
     ++published_;
     latency_ms_.push_back((ros::Time::now() - capture).toSec() * 1000.0);
@@ -360,8 +308,8 @@ class PolicyNode {
       path.header = out.header;
       geometry_msgs::PoseStamped origin;
       origin.header = out.header;
-      origin.pose.position.x = ox;
-      origin.pose.position.y = oy;
+      origin.pose.position.x = mount.x;
+      origin.pose.position.y = mount.y;
       origin.pose.orientation.w = 1.0;
       path.poses.push_back(origin);
       for (const auto& p : out.poses) {
@@ -377,6 +325,12 @@ class PolicyNode {
     if (overlay_pub_.getNumSubscribers() > 0 && !newest_rgb_.empty())
       publishOverlay(out, info, camera_frame, capture);
     updater_.update();
+  }
+
+  static policy::CameraMount mountOf(const tf2::Transform& t) {
+    const tf2::Vector3& o = t.getOrigin();
+    const tf2::Quaternion q = t.getRotation();
+    return policy::cameraMountFromTransform(o.x(), o.y(), o.z(), q.x(), q.y(), q.z(), q.w());
   }
 
   bool lookup(const std::string& camera_frame, tf2::Transform* base_from_camera) {
@@ -416,7 +370,7 @@ class PolicyNode {
       m.color.r = chosen ? 0.1 : 0.6;
       m.color.g = chosen ? 0.9 : 0.6;
       m.color.b = chosen ? 0.2 : 0.9;
-      for (const auto& w : samples[i]) m.points.push_back(toBase(w).position);
+      for (const auto& w : toBase(samples[i])) m.points.push_back(toPose(w).position);
       array.markers.push_back(m);
     }
     samples_pub_.publish(array);
@@ -493,8 +447,9 @@ class PolicyNode {
     stat.add("mode", policy::toString(policy_->mode()));
     stat.add("goal", policy_->topomapSize() ? "topological map of " + std::to_string(policy_->topomapSize()) + " nodes"
                                             : (policy_->hasGoal() ? "image" : "none"));
-    stat.add("frames received", frames_received_);
-    stat.add("undecodable frames", bad_frames_);
+    stat.add("frames received", runner_.framesOffered());
+    stat.add("undecodable frames", runner_.undecodable());
+    stat.add("frames skipped (not newer)", runner_.skipped());
     stat.add("steps", steps_);
     stat.add("waypoint messages", published_);
     stat.addf("step time p50 (ms)", "%.1f", percentile(step, 0.5));
@@ -514,7 +469,8 @@ class PolicyNode {
   std::unique_ptr<policy::Policy> policy_;
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
-  const bool camera_rate_;
+  const policy::StepSchedule schedule_;
+  policy::PolicyRunner runner_;  ///< offer() from the callbacks, step() under policy_mutex_
   std::string model_name_;
   ros::Subscriber image_sub_, info_sub_;
   ros::Publisher waypoints_pub_, path_pub_, samples_pub_, overlay_pub_, distance_pub_, reached_pub_;
@@ -524,23 +480,15 @@ class PolicyNode {
   ros::Timer timer_;
   std::thread step_thread_;
 
-  std::mutex input_mutex_;  ///< guards the latest messages
-  sensor_msgs::CompressedImage::ConstPtr latest_compressed_;
-  sensor_msgs::Image::ConstPtr latest_raw_;
-  std::vector<sensor_msgs::CompressedImage::ConstPtr> pending_;
-  std::vector<sensor_msgs::Image::ConstPtr> pending_raw_;
+  std::mutex input_mutex_;  ///< guards camera_info_
   sensor_msgs::CameraInfo::ConstPtr camera_info_;
-  uint64_t frames_received_ = 0;
 
   std::mutex policy_mutex_;  ///< guards the policy (step thread vs services)
-  uint32_t fed_seq_ = 0;
-  ros::Time fed_stamp_;
-  ros::Time last_now_;
   cv::Mat newest_rgb_;
   std::string newest_frame_id_;
   policy::PolicyStep last_;
   std::string status_ = "starting", logged_key_;
-  uint64_t steps_ = 0, published_ = 0, bad_frames_ = 0;
+  uint64_t steps_ = 0, published_ = 0;
   std::deque<double> latency_ms_, step_ms_;
   bool reached_published_ = false, last_reached_ = false;
 };
