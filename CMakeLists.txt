@@ -90,7 +90,7 @@ catkin_package(
   INCLUDE_DIRS include
   LIBRARIES uni_nav_core uni_nav_ros_base uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros
             uni_nav_policy_core uni_nav_policy uni_nav_topomap uni_nav_privacy uni_nav_audit uni_nav_trajectory_io
-            uni_nav_bag
+            uni_nav_bag uni_nav_topomap_maker uni_nav_predict
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs visualization_msgs
                  topic_tools message_runtime
   DEPENDS EIGEN3)
@@ -152,7 +152,7 @@ install(TARGETS uni_phone_sim RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATI
 # (uni_nav_policy_core), and the LibTorch runtime + step engine (uni_nav_policy). docs/policy-export.md.
 include(cmake/policy_core.cmake)
 add_library(uni_nav_policy src/policy/model.cpp src/policy/policy.cpp src/policy/topomap_io.cpp
-            src/policy/node_options.cpp)
+            src/policy/node_options.cpp src/policy/runner.cpp)
 target_include_directories(uni_nav_policy PUBLIC include ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(uni_nav_policy PUBLIC uni_nav_policy_core ${OpenCV_LIBS}
                       PRIVATE ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
@@ -189,7 +189,8 @@ add_executable(uni_mcap_bench src/tools/uni_mcap_bench.cpp)
 target_link_libraries(uni_mcap_bench uni_nav_mcap PkgConfig::ZSTD)
 
 # --- Thin ROS adapters (the laptop side; uni_nav_ros_base and the chair's nodes: cmake/safety_chain.cmake). ----------
-add_library(uni_nav_ros src/ros/mcap_conversion.cpp src/ros/image_conversion.cpp src/ros/recording_conversion.cpp)
+add_library(uni_nav_ros src/ros/mcap_conversion.cpp src/ros/image_conversion.cpp src/ros/recording_conversion.cpp
+            src/ros/frame_source.cpp)
 target_include_directories(uni_nav_ros PUBLIC include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(uni_nav_ros uni_nav_ros_base uni_nav_core uni_nav_mcap uni_nav_recording ${catkin_LIBRARIES}
                       ${OpenCV_LIBS})
@@ -202,11 +203,9 @@ target_link_libraries(phone_receiver_node uni_nav_ros uni_nav_phone ${OpenCV_LIB
 uni_nav_node(policy_node)
 target_link_libraries(policy_node uni_nav_ros uni_nav_policy ${OpenCV_LIBS})
 
-add_executable(uni_predict src/tools/uni_predict.cpp)
-target_include_directories(uni_predict PRIVATE include ${catkin_INCLUDE_DIRS})
-target_link_libraries(uni_predict uni_nav_policy uni_nav_recording uni_nav_ros ${catkin_LIBRARIES})
-add_dependencies(uni_predict ${PROJECT_NAME}_generate_messages_cpp)
-install(TARGETS uni_predict uni_policy_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# uni_predict and its library uni_nav_predict; the policy runner's tests and the live/offline equality rostest.
+include(cmake/predict.cmake)
+install(TARGETS uni_policy_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # uni_topomap: topological maps (numbered goal images + topomap.yaml) from a bag or a recording.
 include(cmake/topomap.cmake)
