@@ -38,7 +38,6 @@ LMDB on nothing.)
 """
 
 import hashlib
-import io
 import json
 import math
 import os

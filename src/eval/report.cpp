@@ -1,6 +1,7 @@
 #include "uni_nav/eval/report.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -69,7 +70,12 @@ struct Table {
       o << "|";
       for (const auto& h : header) o << " " << h << " |";
       o << "\n|";
-      for (size_t i = 0; i < header.size(); ++i) o << (i == 0 ? " --- |" : " ---: |");
+      for (size_t i = 0; i < header.size(); ++i) {
+        const bool numeric = !rows.empty() && i < rows[0].size() && (rows[0][i].numeric ||
+                                                                      (!rows[0][i].text.empty() &&
+                                                                       std::isdigit(static_cast<unsigned char>(rows[0][i].text[0]))));
+        o << (numeric ? " ---: |" : " --- |");
+      }
       o << "\n";
       for (const auto& r : rows) {
         o << "|";
@@ -168,8 +174,9 @@ std::string tableComparison(const std::vector<EvaluatedDataset>& data, const std
   Table t;
   t.header.push_back("Model");
   for (Metric metric : {Metric::kAde, Metric::kAdeShape}) {
-    for (const auto& v : variants) t.header.push_back(std::string(toString(metric)) + " " + v);
-    for (const auto* b : baselines) t.header.push_back(std::string(toString(metric)) + " " + b->label);
+    const std::string name = metric == Metric::kAde ? "ADE" : "ADE_shape";
+    for (const auto& v : variants) t.header.push_back(name + " " + v);
+    for (const auto* b : baselines) t.header.push_back(name + " " + b->label);
   }
   const size_t group = variants.size() + baselines.size();
   auto rowFor = [&](const std::string& arch) {
@@ -464,7 +471,7 @@ cv::Mat thumbnail(const cv::Mat& rgb, int width) {
 
 cv::Mat plotWindow(const cv::Mat& current_rgb, const cv::Mat& goal_rgb, const Path& past, const Path& truth,
                    const std::vector<PlotSeries>& series, const std::string& title) {
-  const int W = 1000, H = 560, thumb = 300, left = 20 + thumb + 30;
+  const int W = 1000, H = 560, thumb = 300, left = 20 + thumb + 60;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   putLabel(img, title, {20, 26}, 0.55, {0, 0, 0}, 1);
   const cv::Mat cur = thumbnail(current_rgb, thumb), goal = thumbnail(goal_rgb, thumb);
@@ -547,8 +554,8 @@ cv::Mat plotWindow(const cv::Mat& current_rgb, const cv::Mat& goal_rgb, const Pa
 
 cv::Mat plotSummary(const std::vector<EvaluatedModel>& models, size_t d, Metric metric, const std::string& title) {
   const int n = static_cast<int>(models.size());
-  const int bar = 22, gap = 30, left = 70, top = 50, ph = 300;
-  const int W = std::max(520, left + n * (2 * bar + gap) + 40), H = top + ph + 150;
+  const int bar = 24, group = 96, left = 70, top = 50, ph = 300;
+  const int W = std::max(520, left + n * group + 40), H = top + ph + 80;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   putLabel(img, title, {20, 26}, 0.55);
   double vmax = 0.0;
@@ -570,7 +577,7 @@ cv::Mat plotSummary(const std::vector<EvaluatedModel>& models, size_t d, Metric 
   }
   const cv::Scalar cm(180, 119, 31), cs(14, 127, 255);
   for (int i = 0; i < n; ++i) {
-    const int x = left + 20 + i * (2 * bar + gap);
+    const int x = left + 20 + i * group;
     int k = 0;
     for (Category c : {Category::kMoving, Category::kStationary}) {
       const double v = statMean(models[i], d, metric, c);
@@ -587,19 +594,21 @@ cv::Mat plotSummary(const std::vector<EvaluatedModel>& models, size_t d, Metric 
       }
       ++k;
     }
-    // label, word-wrapped under the bars
+    // label, word-wrapped to the group's width under the bars
     std::istringstream words(models[i].label);
     std::string w, line;
-    int ly = top + ph + 18;
+    int ly = top + ph + 18, baseline = 0;
     while (words >> w) {
-      if (!line.empty() && (line.size() + w.size()) > 9) {
-        putLabel(img, line, {x - 4, ly}, 0.38);
+      const std::string longer = line.empty() ? w : line + " " + w;
+      if (!line.empty() && cv::getTextSize(longer, cv::FONT_HERSHEY_SIMPLEX, 0.38, 1, &baseline).width > group - 12) {
+        putLabel(img, line, {x - 6, ly}, 0.38);
         ly += 14;
-        line.clear();
+        line = w;
+      } else {
+        line = longer;
       }
-      line += (line.empty() ? "" : " ") + w;
     }
-    if (!line.empty()) putLabel(img, line, {x - 4, ly}, 0.38);
+    if (!line.empty()) putLabel(img, line, {x - 6, ly}, 0.38);
   }
   cv::rectangle(img, {W - 190, 36}, {W - 176, 48}, cm, -1);
   putLabel(img, "moving", {W - 170, 47}, 0.4);

@@ -29,13 +29,7 @@ import numpy as np  # noqa: E402
 
 import folders as F  # noqa: E402
 
-FAILURES = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        FAILURES.append(what)
+check = F.Checks()
 
 
 def run(cmd, **kw):
@@ -144,10 +138,7 @@ def main():
         ade = [m["datasets"][0]["all"]["ade"]["mean"] for m in rep["models"]]
         check(all(a is not None and np.isfinite(a) for a in ade), f"finite ADE for every model {ade}")
 
-    print(f"\n{len(FAILURES)} failure(s)")
-    for f in FAILURES:
-        print("  " + f)
-    return 1 if FAILURES else 0
+    return check.finish()
 
 
 if __name__ == "__main__":

@@ -29,15 +29,9 @@ import numpy as np  # noqa: E402
 
 import folders as F  # noqa: E402
 
-FAILURES = []
+check = F.Checks()
 H = 5
 SPACING = 0.2
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        FAILURES.append(what)
 
 
 def run(cmd):
@@ -251,12 +245,9 @@ def main():
         check(p.returncode == code and text in p.stderr, f"{' '.join(cmd[3:])[-60:]}: exit {code} ({p.returncode})")
         check(not any(x.endswith(".partial") for x in os.listdir(work)), "no .partial after a failure")
     h = run([tool, "--help"])
-    check(h.returncode == 0 and "ADE" in h.stdout or "windows" in h.stdout, "--help")
+    check(h.returncode == 0 and "ADE_shape" in h.stdout and "usage" in h.stdout, "--help")
 
-    print(f"\n{len(FAILURES)} failure(s)")
-    for f in FAILURES:
-        print("  " + f)
-    return 1 if FAILURES else 0
+    return check.finish()
 
 
 if __name__ == "__main__":

@@ -70,3 +70,21 @@ def walk(n, speed_m, turn_rate=0.0, stop=None, x0=0.0, y0=0.0, yaw0=0.0):
             y += speed_m * np.sin(th)
             th += turn_rate
     return pos, yaw
+
+
+class Checks:
+    """ok/FAIL lines and a summary, for the script-style tests."""
+
+    def __init__(self):
+        self.failures = []
+
+    def __call__(self, cond, what):
+        print(("ok   " if cond else "FAIL ") + what, flush=True)
+        if not cond:
+            self.failures.append(what)
+
+    def finish(self):
+        print(f"\n{len(self.failures)} failure(s)")
+        for f in self.failures:
+            print("  " + f)
+        return 1 if self.failures else 0
