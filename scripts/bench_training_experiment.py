@@ -193,6 +193,8 @@ def main():
     ap.add_argument("--batch-size", type=int, default=32)
     ap.add_argument("--lr", type=float, default=5e-4)
     ap.add_argument("--max-train-samples", type=int, help="per epoch")
+    ap.add_argument("--eval-fraction", type=float, default=0.25, help="share of the test batches for the per-epoch "
+                    "test loss (the reference's default)")
     ap.add_argument("--ablation-model", default="vint", help="'' for no ablation")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--workers", type=int, default=0)
@@ -273,7 +275,7 @@ def main():
             cmd = [py, os.path.join(HERE, "train_policy.py"), "--model-type", m, "--random-init", "--data", ds,
                    "--out", run_dir, "--epochs", str(a.epochs), "--warmup-epochs", str(a.warmup_epochs),
                    "--batch-size", str(a.batch_size), "--lr", str(a.lr), "--threads", str(a.threads),
-                   "--workers", str(a.workers), "--cache-dir", cache] + extra
+                   "--workers", str(a.workers), "--cache-dir", cache, "--eval-fraction", str(a.eval_fraction)] + extra
             if a.max_train_samples:
                 cmd += ["--max-train-samples", str(a.max_train_samples)]
             if os.path.isfile(os.path.join(run_dir, "resume.pth")) and "train" not in a.force_stage:

@@ -218,6 +218,26 @@ TEST(EvalMetrics, WindowsGoalsAndTheStationaryRule) {
   for (const Window& x : selectWindows(split, o)) EXPECT_EQ(x.goal_t, x.t);
 }
 
+TEST(EvalMetrics, StationaryThresholdIsAPathBelowAQuarterMetre) {
+  // Slow walks of 5 steps: 0.049 m per step (0.245 m) is near-stationary, 0.051 (0.255 m) is not.
+  for (double step : {0.049, 0.051, 0.03, 0.2}) {
+    DatasetSplit split;
+    Trajectory tr;
+    tr.name = "slow";
+    for (int i = 0; i < 12; ++i) {
+      tr.position.push_back({i * step, 0.0});
+      tr.yaw.push_back(0.0);
+    }
+    split.trajectories = {tr};
+    WindowOptions o;
+    o.goal_min = 1;
+    for (const Window& w : selectWindows(split, o)) {
+      EXPECT_NEAR(w.path_m, 5 * step, 1e-12);
+      EXPECT_EQ(w.stationary, 5 * step < 0.25) << step;
+    }
+  }
+}
+
 TEST(EvalMetrics, Baselines) {
   const Path past = {{-4, 0.5}, {-3, 0.4}, {-2, 0.3}, {-1, 0.2}, {-0.5, 0.1}, {0, 0}};
   const Path cv = constantVelocity(past, 5, 5);
