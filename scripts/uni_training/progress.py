@@ -70,21 +70,29 @@ def _fmt(s):
 COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75)]
 
 
-def plot_losses(path, epochs, series, title, ylabel="loss", log_y=True, width=900, height=520):
-    """Line plot of several series over the epochs (PNG with Pillow).  series: [(label, [values])]; NaN/None gaps."""
+def plot_losses(path, epochs, panels, title, log_y=True, width=900, panel_height=300):
+    """Line plots over the epochs, one panel per (ylabel, [(label, [values])]) stacked vertically (PNG with
+    Pillow); None / NaN are gaps."""
     from PIL import Image, ImageDraw, ImageFont
+    height = 36 + panel_height * len(panels) + 30
     img = Image.new("RGB", (width, height), (255, 255, 255))
     d = ImageDraw.Draw(img)
     font = ImageFont.load_default()
-    left, right, top, bottom = 70, 20, 40, 60
-    pw, ph = width - left - right, height - top - bottom
-    vals = [v for _, ys in series for v in ys if v is not None and math.isfinite(v) and (v > 0 or not log_y)]
-    xs = list(epochs)
-    d.text((left, 12), title, fill=(0, 0, 0), font=font)
+    d.text((70, 12), title, fill=(0, 0, 0), font=font)
+    for k, (ylabel, series) in enumerate(panels):
+        top = 36 + k * panel_height
+        _panel(d, font, (70, top + 20, width - 230, panel_height - 50), list(epochs), series, ylabel, log_y,
+               last=k == len(panels) - 1)
+    _save(img, path)
+
+
+def _panel(d, font, box, xs, series, ylabel, log_y, last):
+    left, top, pw, ph = box
     d.rectangle([left, top, left + pw, top + ph], outline=(0, 0, 0))
+    d.text((4, top - 16), ylabel + (" (log)" if log_y else ""), fill=(0, 0, 0), font=font)
+    vals = [v for _, ys in series for v in ys if v is not None and math.isfinite(v) and (v > 0 or not log_y)]
     if not vals or not xs:
         d.text((left + 10, top + 10), "no data", fill=(0, 0, 0), font=font)
-        _save(img, path)
         return
     lo, hi = min(vals), max(vals)
     if log_y:
@@ -104,18 +112,17 @@ def plot_losses(path, epochs, series, title, ylabel="loss", log_y=True, width=90
         y = math.log10(v) if log_y else v
         return top + (hi - y) / (hi - lo) * ph
 
-    for i in range(6):  # y grid
-        y = lo + (hi - lo) * i / 5
+    for i in range(5):  # y grid
+        y = lo + (hi - lo) * i / 4
         yy = top + (hi - y) / (hi - lo) * ph
         d.line([left, yy, left + pw, yy], fill=(225, 225, 225))
-        label = f"{10 ** y:.3g}" if log_y else f"{y:.3g}"
-        d.text((4, yy - 6), label, fill=(0, 0, 0), font=font)
+        d.text((4, yy - 6), f"{10 ** y:.3g}" if log_y else f"{y:.3g}", fill=(0, 0, 0), font=font)
     step = max(1, int(math.ceil(len(xs) / 10)))
     for x in xs[::step]:
         d.line([px(x), top + ph, px(x), top + ph + 4], fill=(0, 0, 0))
         d.text((px(x) - 4, top + ph + 8), str(x), fill=(0, 0, 0), font=font)
-    d.text((left + pw // 2 - 15, height - 22), "epoch", fill=(0, 0, 0), font=font)
-    d.text((4, top - 16), ylabel + (" (log)" if log_y else ""), fill=(0, 0, 0), font=font)
+    if last:
+        d.text((left + pw // 2 - 15, top + ph + 22), "epoch", fill=(0, 0, 0), font=font)
     for k, (label, ys) in enumerate(series):
         col = COLOURS[k % len(COLOURS)]
         pts = [(px(x), py(v)) for x, v in zip(xs, ys)
@@ -124,10 +131,9 @@ def plot_losses(path, epochs, series, title, ylabel="loss", log_y=True, width=90
             d.line(pts, fill=col, width=2)
         for p in pts:
             d.ellipse([p[0] - 3, p[1] - 3, p[0] + 3, p[1] + 3], fill=col)
-        ly = top + 8 + 14 * k
-        d.line([left + pw - 170, ly + 6, left + pw - 150, ly + 6], fill=col, width=3)
-        d.text((left + pw - 145, ly), label, fill=(0, 0, 0), font=font)
-    _save(img, path)
+        ly = top + 4 + 14 * k  # legend right of the panel
+        d.line([left + pw + 10, ly + 6, left + pw + 30, ly + 6], fill=col, width=3)
+        d.text((left + pw + 35, ly), label, fill=(0, 0, 0), font=font)
 
 
 def _save(img, path):

@@ -515,13 +515,17 @@ class Trainer:
         os.replace(partial, os.path.join(o.out, "losses.csv"))
         comp = "diffusion_loss" if self.mtype == "nomad" else "action_loss"
         epochs = [r["epoch"] for r in self.history]
-        series = []
-        for split in ("train", "test"):
-            for k in ("total_loss", comp, "dist_loss"):
-                key = f"{split}_{k}"
-                if any(key in r for r in self.history):
-                    series.append((key, [r.get(key) for r in self.history]))
-        plot_losses(os.path.join(o.out, "losses.png"), epochs, series,
+        panels = []
+        for ylabel, names in (("total and " + comp.replace("_", " "), ("total_loss", comp)),
+                              ("distance loss", ("dist_loss",))):
+            series = []
+            for split in ("train", "test"):
+                for k in names:
+                    key = f"{split}_{k}"
+                    if any(key in r for r in self.history):
+                        series.append((key, [r.get(key) for r in self.history]))
+            panels.append((ylabel, series))
+        plot_losses(os.path.join(o.out, "losses.png"), epochs, panels,
                     f"{self.mtype} training losses ({os.path.basename(os.path.abspath(o.out))})")
         cfg = {"options": o.as_dict(), "data": self.data_summary, "init": self.init_form,
                "device": str(self.device), "threads": torch.get_num_threads(), "torch_version": torch.__version__,
