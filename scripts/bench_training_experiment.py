@@ -10,8 +10,9 @@ Stages, each replaceable:
                  output format, CONTRACTS.md section 2); recover: --recover-cmd, e.g.
                  "uni_recover {mcap} --backend da3 --out {prefix}" (its accepted PREFIX.seg<N>.tum are read)
   3. export      builtin: a MINIMAL STAND-IN for uni_export, inside this script only, until uni_export lands (4 Hz
-                 frames picked by uni_topomap --spacing-s 0.25, poses of the trajectory at those stamps, one folder
-                 per segment, splits by outing, metric_waypoint_spacing = the mean 4 Hz step while moving);
+                 frames picked by uni_topomap --spacing-s 0.25, poses of the trajectory at those stamps, segments
+                 cut into parts of at most --part-frames frames, splits by outing, metric_waypoint_spacing = the
+                 mean 4 Hz step while moving);
                  cmd: --export-cmd, e.g. "uni_export {recordings} --trajectories {trajectories} --out {root}
                  --name synth --test-outings {test_outings}", which must write ROOT/synth in the model-ready format
   4. train       train_policy.py from random initialisation for each model (the paper's recipe except the number of
@@ -114,8 +115,10 @@ def segments_of(mcap, mode, recover_cmd, work):
 # The built-in stand-in exporter (until uni_export merges)
 # ------------------------------------------------------------------------------------------------------------------
 
-def builtin_export(recordings, trajectories, root, name, test_outings, bin_dir):
-    """Writes ROOT/<name>/<outing>_<seg>/{0..N-1}.jpg + traj_data.pkl, the splits by outing and data_config.yaml."""
+def builtin_export(recordings, trajectories, root, name, test_outings, bin_dir, part_frames):
+    """Writes ROOT/<name>/<outing>_<seg>_part<k>/{0..N-1}.jpg + traj_data.pkl (segments cut into nearly equal parts
+    of at most part_frames frames: UNI's export has ~108 frames per trajectory), uni_export.json (the outings), the
+    splits by outing and data_config.yaml."""
     import pickle
 
     import numpy as np
@@ -126,6 +129,7 @@ def builtin_export(recordings, trajectories, root, name, test_outings, bin_dir):
     os.makedirs(partial)
     splits = {"train": [], "test": []}
     steps = []
+    meta = []
     for outing, mcap in recordings:
         frames_dir = os.path.join(root, "frames", outing)
         if not os.path.isfile(os.path.join(frames_dir, "topomap.yaml")):
@@ -137,28 +141,37 @@ def builtin_export(recordings, trajectories, root, name, test_outings, bin_dir):
             track = [pose2d(r) for r in read_tum(tum)]
             poses = sample_poses(track, stamps)
             keep = [i for i, p in enumerate(poses) if p is not None]
-            if len(keep) < 20:
-                continue
-            tn = f"{outing}_{seg}"
-            td = os.path.join(partial, tn)
-            os.makedirs(td)
-            for j, i in enumerate(keep):
-                Image.open(os.path.join(frames_dir, f"{i}.png")).convert("RGB").save(os.path.join(td, f"{j}.jpg"),
-                                                                                     quality=95)
-            pos = np.array([[poses[i][0], poses[i][1]] for i in keep], dtype=np.float64)
-            yaw = np.array([poses[i][2] for i in keep], dtype=np.float64)
-            with open(os.path.join(td, "traj_data.pkl"), "wb") as f:
-                pickle.dump({"position": pos, "yaw": yaw}, f)
-            split = "test" if outing in test_outings else "train"
-            splits[split].append(tn)
-            if split == "train":
-                d = np.linalg.norm(np.diff(pos, axis=0), axis=1)
-                steps.extend(d[d >= 0.05].tolist())
+            nparts = max(1, math.ceil(len(keep) / part_frames)) if part_frames else 1
+            bounds = [round(k * len(keep) / nparts) for k in range(nparts + 1)]
+            for k in range(nparts):
+                part = keep[bounds[k]:bounds[k + 1]]
+                if len(part) < 20:
+                    continue
+                tn = f"{outing}_{seg}_part{k}"
+                td = os.path.join(partial, tn)
+                os.makedirs(td)
+                for j, i in enumerate(part):
+                    Image.open(os.path.join(frames_dir, f"{i}.png")).convert("RGB").save(
+                        os.path.join(td, f"{j}.jpg"), quality=95)
+                pos = np.array([[poses[i][0], poses[i][1]] for i in part], dtype=np.float64)
+                yaw = np.array([poses[i][2] for i in part], dtype=np.float64)
+                with open(os.path.join(td, "traj_data.pkl"), "wb") as f:
+                    pickle.dump({"position": pos, "yaw": yaw}, f)
+                split = "test" if outing in test_outings else "train"
+                splits[split].append(tn)
+                meta.append({"name": tn, "outing": outing, "recording": mcap, "segment": seg, "part": k,
+                             "t_start": stamps[part[0]], "frames": len(part), "stamps": [stamps[i] for i in part]})
+                if split == "train":
+                    d = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+                    steps.extend(d[d >= 0.05].tolist())
     for split, names in splits.items():
         d = os.path.join(root, "data_splits", name, split)
         os.makedirs(d, exist_ok=True)
         with open(os.path.join(d, "traj_names.txt"), "w") as f:
             f.write("\n".join(names) + "\n")
+    with open(os.path.join(partial, "uni_export.json"), "w") as f:
+        json.dump({"format": "bench_training_experiment builtin export (stand-in for uni_export)",
+                   "trajectories": meta, "splits": splits}, f)
     spacing = statistics.mean(steps)
     with open(os.path.join(root, "data_config.yaml"), "w") as f:
         f.write(f"# written by bench_training_experiment.py (built-in stand-in for uni_export): the mean 4 Hz step\n"
@@ -203,6 +216,8 @@ def main():
     ap.add_argument("--export", choices=["builtin", "cmd"], default="builtin")
     ap.add_argument("--export-cmd", default="uni_export {recordings} --trajectories {trajectories} --out {root} "
                                             "--name synth --test-outings {test_outings}")
+    ap.add_argument("--part-frames", type=int, default=120, help="builtin export: trajectories of at most this many "
+                    "frames (UNI's export: ~108 per trajectory); 0: one per segment")
     ap.add_argument("--eval-stride", type=int, default=1)
     ap.add_argument("--num-samples", type=int, default=8, help="NoMaD samples per window in the evaluation")
     ap.add_argument("--bin-dir", default=os.path.join(REPO, "catkin_build", "devel", "lib", "uni_nav"))
@@ -242,7 +257,7 @@ def main():
                         for o, m in recordings}
         if a.export == "builtin":
             log("export: the built-in stand-in for uni_export (frames via uni_topomap, poses of the trajectory)")
-            builtin_export(recordings, trajectories, root, "synth", set(test_outings), a.bin_dir)
+            builtin_export(recordings, trajectories, root, "synth", set(test_outings), a.bin_dir, a.part_frames)
         else:
             sh(shlex.split(a.export_cmd.format(
                 recordings=" ".join(m for _, m in recordings),
