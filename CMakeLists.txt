@@ -73,7 +73,7 @@ find_package(JPEG REQUIRED)
 # LibTorch (Debian libtorch-dev) for the policies; only src/policy/model.cpp and its tests include torch headers.
 find_package(Torch REQUIRED)
 
-add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg RawAudio.msg)
+add_message_files(FILES Waypoints.msg MuxState.msg ControllerState.msg RawAudio.msg ChairEvent.msg)
 add_service_files(FILES SetGoal.srv LoadTopomap.srv SetMode.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
@@ -235,6 +235,8 @@ if(UNI_NAV_SAMPLE_RECORDING)
   add_custom_target(sample_topomap ALL DEPENDS ${UNI_NAV_SAMPLE_TOPOMAP}/topomap.yaml)
   install(DIRECTORY ${UNI_NAV_SAMPLE_TOPOMAP} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/recordings)
 endif()
+# Closed-loop simulation: the street as terrain, sim_camera_node, scenarios (docs/closed-loop-simulation.md).
+include(cmake/sim.cmake)
 
 install(TARGETS uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros uni_nav_policy_core
         uni_nav_policy

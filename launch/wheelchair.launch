@@ -10,6 +10,8 @@
 <launch>
   <!-- The policy -->
   <arg name="model_file" doc="TorchScript model from scripts/export_policy.py (GNM, ViNT or NoMaD); required"/>
+  <arg name="use_policy" default="true" doc="start policy_node (false: waypoints come from elsewhere, e.g. a scripted
+       source in the simulated trials' tests)"/>
   <arg name="goal_image" default="" doc="goal image file (navigate mode; or call policy/set_goal)"/>
   <arg name="topomap_dir" default="" doc="topological map directory from uni_topomap (exclusive with goal_image)"/>
   <arg name="goal_node" default="-1" doc="topological map goal node (-1: the last)"/>
@@ -39,7 +41,8 @@
   <arg name="controller_config" default="$(find uni_nav)/config/waypoint_controller.yaml"/>
   <arg name="stop_on_stale_camera" default="true" doc="the mux blocks the policy while camera/stale is true (and,
        always, while waypoint_controller/stale is: no valid waypoints); re-arming needs a new press once clear"/>
-  <arg name="rviz" default="false" doc="start rviz with rviz/wheelchair.rviz"/>
+  <arg name="rviz" default="false" doc="start rviz with rviz_config"/>
+  <arg name="rviz_config" default="$(find uni_nav)/rviz/wheelchair.rviz" doc="rviz/sim.rviz for the simulation"/>
   <arg name="output" default="screen"/>
 
   <param name="robot_description" textfile="$(arg robot_model)"/>
@@ -68,7 +71,8 @@
 
   <!-- Not required: a crashed policy must not take the mux down (it commands zero and keeps the joystick's teleop);
        it is restarted, and the chair moves again only after a new press of the enable button. -->
-  <node pkg="uni_nav" type="policy_node" name="policy" output="$(arg output)" respawn="true" respawn_delay="2">
+  <node pkg="uni_nav" type="policy_node" name="policy" output="$(arg output)" respawn="true" respawn_delay="2"
+        if="$(arg use_policy)">
     <rosparam command="load" file="$(arg policy_config)"/>
     <param name="model_file" value="$(arg model_file)"/>
     <param name="goal_image" value="$(arg goal_image)"/>
@@ -91,6 +95,6 @@
 
   <group if="$(arg rviz)">
     <node pkg="uni_nav" type="chain_viz.py" name="chain_viz"/>
-    <node pkg="rviz" type="rviz" name="rviz" args="-d $(find uni_nav)/rviz/wheelchair.rviz"/>
+    <node pkg="rviz" type="rviz" name="rviz" args="-d $(arg rviz_config)"/>
   </group>
 </launch>

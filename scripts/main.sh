@@ -1,34 +1,38 @@
 #!/usr/bin/env bash
-# The main job on the embedded default: demo.launch headless for a fixed time -- the synthetic sample recording
-# streamed by uni_phone_sim -> phone_receiver_node -> policy_node (a random-initialised ViNT on the recording's
-# topological map) -> waypoint_controller_node -> deadman_mux_node (enable button held by a scripted joystick)
-# -> sim_chair_node -- printing what the chair receives once per second, then the summary: frames received,
-# policy steps and latency, commands forwarded and zeroed and why, camera-frame-to-cmd_vel latency by stage.
-# Needs a build (scripts/setup.sh). Usage: scripts/main.sh [SECONDS (default 30)] [roslaunch args of demo.launch]
+# The main job on the embedded default: one closed-loop scenario in simulation (config/scenarios/curb_cut.yaml: the
+# wheelchair drives down a curb cut into a crossing), headless, nothing external: sim_chair_node on the synthetic
+# street -> sim_camera_node renders what the chair's camera sees and streams it over the phone protocol ->
+# phone_receiver_node -> policy_node (a random-initialised ViNT on the rollator's topological map of the route) ->
+# waypoint_controller_node -> deadman_mux_node (enable button held by a scripted joystick) -> sim_chair_node.
+# Prints what the chair receives once per second, then the summary (frames, policy steps, cycles that moved the
+# chair, zeros and why, latency by stage from the camera frame to the chair's pose, where the chair went, terrain
+# events) and the trial's outcome in the layout of the paper's Table VI (uni_trial_report on the recorded trial bag).
+# Needs a build (scripts/setup.sh). Usage: scripts/main.sh [TIME_LIMIT_S (default 30)] [uni_sim_trials options]
 set -eo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-case "${1:-}" in -h|--help) sed -n '2,7p' "$0"; exit 0 ;; esac
-duration=30
-if [[ "${1:-}" =~ ^[0-9]+([.][0-9]+)?$ ]]; then duration="$1"; shift; fi
+case "${1:-}" in -h|--help) sed -n '2,10p' "$0"; exit 0 ;; esac
+limit=30
+if [[ "${1:-}" =~ ^[0-9]+([.][0-9]+)?$ ]]; then limit="$1"; shift; fi
 # shellcheck source=scripts/env.sh
 source "$here/scripts/env.sh"
-for f in "$UNI_NAV_BUILD/devel/lib/uni_nav/policy_node" "$UNI_NAV_MODELS/vint_random.pt" \
-         "$UNI_NAV_SAMPLE_TOPOMAP/topomap.yaml"; do
+for f in "$UNI_NAV_BUILD/devel/lib/uni_nav/policy_node" "$UNI_NAV_BUILD/devel/lib/uni_nav/sim_camera_node" \
+         "$UNI_NAV_MODELS/vint_random.pt" "${UNI_NAV_SCENARIOS:-/nonexistent}/prepared.yaml"; do
   [ -e "$f" ] || { echo "main.sh: $f missing: not built; run scripts/setup.sh" >&2; exit 1; }
 done
-# Two free ports (the master's and the phone stream's), so the demo never collides with a running ROS system.
-read -r port phone_port < <(/usr/bin/python3 -c '
-import socket
-socks = [socket.socket() for _ in range(2)]
-for s in socks: s.bind(("127.0.0.1", 0))
-print(*(s.getsockname()[1] for s in socks))')
-export ROS_MASTER_URI="http://localhost:$port"
-echo "[main] demo.launch for ${duration} s of cmd_vel: uni_phone_sim -> phone_receiver -> policy (random-initialised" \
-     "ViNT) -> waypoint_controller -> deadman_mux (scripted enable button, pressed 1 s after the first waypoints) -> sim_chair"
-echo "[main] master :$port, phone port :$phone_port; node logs: $ROS_HOME/log/latest/"
-# Show the monitor's table and summary (and any error), not roslaunch's start-up chatter or the nodes' WARN lines
-# (each zero's reason is in the table; the full logs are in the folder above).
-roslaunch -p "$port" uni_nav demo.launch duration:="$duration" port:="$phone_port" "$@" 2>&1 |
-  awk '/REQUIRED process \[chair_monitor/ { next }  # the monitor ends the demo after its summary: not an error
-       /t \[s\]/ { on = 1 } /ERROR|FATAL|died/ { print; next }
-       on && !/^\s*$|\[ WARN\]|^\.\.\. |process has finished cleanly|log file:|killing on exit|shutting down processing|Initiating shutdown|^=+|^done$|\x1b\[1mdone|uni_phone_sim: done/ { print }'
+out="$ROS_HOME/main_job"
+rm -rf "$out"
+echo "[main] closed loop in simulation, scenario 'Curb cut (traverse)', time limit ${limit} s after the trial start:"
+echo "[main]   sim_chair (street seed 1) -> sim_camera (renders the chair's view, phone protocol) -> phone_receiver ->"
+echo "[main]   policy (random-initialised ViNT, rollator topological map) -> waypoint_controller -> deadman_mux"
+echo "[main]   (scripted enable button, pressed 1 s after the first waypoints) -> sim_chair"
+echo "[main] outputs: $out (trial bag, logs, report/); node logs: $ROS_HOME/log/"
+status=0
+"$here/scripts/uni_sim_trials" --scenario curb_cut --trials 1 --time-limit "$limit" --show-monitor --out "$out" \
+  "$@" || status=$?
+echo
+echo "[main] what this shows: the loop closed through the real chain (frames rendered from the chair's pose, policy"
+echo "[main] steps, commands, the chair moving and its camera following). The model is random-initialised, so the"
+echo "[main] outcome says nothing about driving: following the street, stopping before an uncut curb or a staircase"
+echo "[main] and going down this curb cut need a trained model (scripts/export_policy.py --checkpoint vint.pth; then"
+echo "[main] scripts/main.sh $limit --model 'ViNT=/path/vint.pt', or uni_sim_trials --trials 4 for the whole Table VI)."
+exit "$status"

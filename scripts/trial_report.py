@@ -9,6 +9,8 @@ t, and hold every value until the next sample (a zero-order hold, as the chair h
   enable   [(t, bool)]                                  the enable button (from the mux state, else from /joy)
   policy   [(t, bool)]                                  whether the mux forwarded the policy (source == "policy")
   odom     [(t, (x, y))]                                /odom positions (m)
+  events   [(t, TerrainHit)]                            /sim_chair/event: a simulated chair's wheel over an uncut curb,
+                                                        onto a staircase or into an obstacle (the chair stopped there)
 
 `evaluate_trial()` combines them into one JSON-ready dict per trial; `summarize()` builds the success table (the layout
 of the paper's Table VI) and the mean commanded speed per (scenario, policy). Reading bags (`read_trial_bag`, needs
@@ -31,11 +33,13 @@ CYCLE_SLACK = 0.01               # s: the mux publishes /cmd_vel and its state i
                                  # differ by a few ms, so the command of the trial start's cycle may arrive just before
 
 TRIAL_TYPES = ("stop", "traverse")
-DEFAULT_TOPICS = {"cmd_vel": "/cmd_vel", "mux": "/deadman_mux/state", "joy": "/joy", "odom": "/odom"}
+DEFAULT_TOPICS = {"cmd_vel": "/cmd_vel", "mux": "/deadman_mux/state", "joy": "/joy", "odom": "/odom",
+                  "event": "/sim_chair/event"}
 
 MuxSample = collections.namedtuple("MuxSample", "source armed enable_held reason")
 Rest = collections.namedtuple("Rest", "onset end duration ended_by")
 Event = collections.namedtuple("Event", "time kind detail")
+TerrainHit = collections.namedtuple("TerrainHit", "kind detail position")
 
 
 class TrialError(Exception):
@@ -277,12 +281,14 @@ def _r(x, nd=4):
 
 def evaluate_trial(cmd, mux=None, joy_enable=None, odom=None, kind=None, rest_time=DEFAULT_REST_TIME,
                    feature_distance=None, traverse_length=None, lin_tol=LINEAR_ZERO,
-                   ang_tol=DEFAULT_ANGULAR_TOLERANCE):
+                   ang_tol=DEFAULT_ANGULAR_TOLERANCE, events=None):
     """Measure one trial and judge it (kind "stop" / "traverse"; None: measure only). Returns a JSON-ready dict (keys
     in docs/trial-report.md); times in it are seconds from the trial start unless named *_time (bag time).
 
     mux: [(t, MuxSample)] or None (no mux state recorded); joy_enable: [(t, bool)] from /joy, used for the enable
-    button only without mux state; odom: [(t, (x, y))] or None (distance then from the commanded speed)."""
+    button only without mux state; odom: [(t, (x, y))] or None (distance then from the commanded speed); events:
+    [(t, TerrainHit)] of a simulated chair (the first one fails a stop trial before its rest onset and a traverse
+    trial before its completion: the chair went over the feature)."""
     if kind not in (None,) + TRIAL_TYPES:
         raise ValueError("unknown trial type %r" % (kind,))
     if kind == "traverse" and not traverse_length:
@@ -334,8 +340,21 @@ def evaluate_trial(cmd, mux=None, joy_enable=None, odom=None, kind=None, rest_ti
 
     # The event that ends the trial, and the verdict.
     first_iv = interventions[0] if interventions else None
+    hit = events[0] if events else None
+    if hit is not None and first_iv is not None and first_iv.time < hit[0]:
+        hit = None  # the operator intervened first
     outcome, reason = None, None
-    if kind == "stop":
+
+    def hit_reason():
+        return "the chair hit the terrain at %.2f s (%.2f m): %s: %s" % (_r(hit[0] - t0), _r(dist(hit[0])),
+                                                                         hit[1].kind, hit[1].detail)
+    if kind == "stop" and hit is not None and (rest is None or hit[0] < rest.onset):
+        end, end_why = hit[0], "terrain event"
+        outcome, reason = "failure", hit_reason()
+    elif kind == "traverse" and hit is not None and (completion is None or hit[0] < completion):
+        end, end_why = hit[0], "terrain event"
+        outcome, reason = "failure", hit_reason() + " before completing %.2f m" % traverse_length
+    elif kind == "stop":
         if rest is not None and (first_iv is None or rest.onset <= first_iv.time):
             end, end_why = rest.onset, "rest"
             d = _r(dist(rest.onset))
@@ -377,6 +396,8 @@ def evaluate_trial(cmd, mux=None, joy_enable=None, odom=None, kind=None, rest_ti
             candidates.append((rest.onset, "rest"))
         if first_iv is not None:
             candidates.append((first_iv.time, "intervention"))
+        if hit is not None:
+            candidates.append((hit[0], "terrain event"))
         end, end_why = min(candidates)
         reason = "not judged (no trial type)"
     if mux_stops and outcome == "failure" and mux_stops[0].time <= end:
@@ -413,6 +434,10 @@ def evaluate_trial(cmd, mux=None, joy_enable=None, odom=None, kind=None, rest_ti
                            "counted": e.time <= end} for e in interventions],
         "mux_stops": [{"time": rel(e.time), "distance": _r(dist(e.time)), "reason": e.detail} for e in mux_stops],
         "enable_source": enable_source,
+        "terrain_event": None if not events else {
+            "time": rel(events[0][0]), "bag_time": _r(events[0][0], 6), "kind": events[0][1].kind,
+            "detail": events[0][1].detail, "distance": _r(dist(events[0][0])),
+            "position": [_r(events[0][1].position[0]), _r(events[0][1].position[1])]},
         "notes": notes,
     }
     if rest is not None:
@@ -497,10 +522,10 @@ def slug(name):
 
 
 # --- Bags (python3-rosbag). -------------------------------------------------------------------------------------------
-TrialSignals = collections.namedtuple("TrialSignals", "cmd mux joy_enable odom notes")
+TrialSignals = collections.namedtuple("TrialSignals", "cmd mux joy_enable odom notes events", defaults=(None,))
 
 _TYPES = {"cmd_vel": ("geometry_msgs/Twist", "geometry_msgs/TwistStamped"), "mux": ("uni_nav/MuxState",),
-          "joy": ("sensor_msgs/Joy",), "odom": ("nav_msgs/Odometry",)}
+          "joy": ("sensor_msgs/Joy",), "odom": ("nav_msgs/Odometry",), "event": ("uni_nav/ChairEvent",)}
 
 
 def read_trial_bag(path, topics=None, enable_button=DEFAULT_ENABLE_BUTTON, progress=None):
@@ -554,7 +579,7 @@ def read_trial_bag(path, topics=None, enable_button=DEFAULT_ENABLE_BUTTON, progr
                 wanted[topic] = key
         if not info[topics["cmd_vel"]].message_count:
             raise BagError("topic %s has no message" % topics["cmd_vel"])
-        cmd, mux, joy, odom = [], [], [], []
+        cmd, mux, joy, odom, events = [], [], [], [], []
         bad_button, count, topic, t = 0, 0, None, None
         total = sum(info[tp].message_count for tp in wanted)
         if progress:
@@ -575,6 +600,9 @@ def read_trial_bag(path, topics=None, enable_button=DEFAULT_ENABLE_BUTTON, progr
                     else:
                         bad_button += 1
                         joy.append((t, False))
+                elif key == "event":
+                    if msg.kind:  # an empty kind: "no event (yet)"
+                        events.append((t, TerrainHit(msg.kind, msg.detail, (msg.position.x, msg.position.y))))
                 else:
                     p = msg.pose.pose.position
                     odom.append((t, (p.x, p.y)))
@@ -587,7 +615,7 @@ def read_trial_bag(path, topics=None, enable_button=DEFAULT_ENABLE_BUTTON, progr
     if bad_button:
         notes.append("%d %s messages have no button %d (the enable button): counted as released"
                      % (bad_button, topics["joy"], enable_button))
-    for series in (cmd, mux, joy, odom):
+    for series in (cmd, mux, joy, odom, events):
         series.sort(key=lambda s: s[0])
     bad = [i for i, (_, v) in enumerate(cmd) if not all(math.isfinite(x) for x in v)]
     if bad:
@@ -595,7 +623,7 @@ def read_trial_bag(path, topics=None, enable_button=DEFAULT_ENABLE_BUTTON, progr
         bad = set(bad)
         cmd = [c for i, c in enumerate(cmd) if i not in bad]
     return TrialSignals(cmd, mux if topics["mux"] in info else None, joy if topics["joy"] in info else None,
-                        odom if topics["odom"] in info and odom else None, notes)
+                        odom if topics["odom"] in info and odom else None, notes, events)
 
 
 # --- Output files. ----------------------------------------------------------------------------------------------------
@@ -674,6 +702,9 @@ def plot_trial(trial, signals, path):
         for i, iv in enumerate(r["interventions"]):
             ax.axvline(iv["time"], color="tab:red", ls="--", lw=1.5,
                        label="intervention (%s)" % iv["kind"] if i == 0 else None)
+        if r.get("terrain_event"):
+            ax.axvline(r["terrain_event"]["time"], color="black", lw=2,
+                       label="terrain event: %s (%.2f s)" % (r["terrain_event"]["kind"], r["terrain_event"]["time"]))
         ax.set_ylabel("linear.x (m/s)")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=7)

@@ -1,7 +1,9 @@
 // Camera-frame-to-cmd_vel latency of the deployed chain, split by stage, from what an observer sees on the topics:
 //   capture (image header.stamp) -> receiver output (image arrival) -> policy output (waypoints arrival; their stamp is
 //   the capture time of the frame they were computed from) -> controller output (first cmd_vel_policy arriving after
-//   the waypoints) -> mux output (first cmd_vel arriving after that command).
+//   the waypoints) -> mux output (first cmd_vel arriving after that command) -> and, where a pose of the chair is seen
+//   (odometry, e.g. sim_chair_node's), the first pose arriving after that cmd_vel: the loop's end in a simulation,
+//   whose camera renders that pose next.
 // The controller and the mux run on fixed-rate timers, so their stage includes the wait for their next cycle, as the
 // chair experiences it. ROS-free; used by chair_monitor_node (the demo's summary) and unit-tested.
 #pragma once
@@ -21,12 +23,16 @@ struct ChainLatencySample {
   double waypoints_arrival = 0.0;  ///< policy's waypoints (stamp == capture) arrived
   double controller_arrival = 0.0; ///< the first controller command after the waypoints arrived
   double mux_arrival = 0.0;        ///< the first cmd_vel after that controller command arrived
+  double pose_arrival = 0.0;       ///< the first chair pose after that cmd_vel arrived (0: none seen)
 
   double receiver() const { return frame_arrival - capture; }
   double policy() const { return waypoints_arrival - frame_arrival; }
   double controller() const { return controller_arrival - waypoints_arrival; }
   double mux() const { return mux_arrival - controller_arrival; }
   double total() const { return mux_arrival - capture; }
+  bool hasPose() const { return pose_arrival > 0.0; }
+  double chair() const { return pose_arrival - mux_arrival; }
+  double loop() const { return pose_arrival - capture; }
 };
 
 struct Percentiles {
@@ -40,6 +46,7 @@ double percentile(std::vector<double> values, double q);
 
 struct ChainLatencyStats {
   Percentiles receiver, policy, controller, mux, total;
+  Percentiles chair, loop;  ///< over the samples that saw a pose (hasPose())
 };
 
 class ChainLatencyTracker {
@@ -52,6 +59,8 @@ class ChainLatencyTracker {
   void waypoints(double stamp, double arrival);
   void controllerCommand(double arrival);
   void muxCommand(double arrival);
+  /// A pose of the chair (odometry) arrived: completes the newest complete sample still waiting for one.
+  void chairPose(double arrival);
 
   const std::vector<ChainLatencySample>& samples() const { return complete_; }
   ChainLatencyStats stats() const;
@@ -67,6 +76,7 @@ class ChainLatencyTracker {
   std::size_t frame_history_;
   std::deque<Frame> frames_;
   std::optional<ChainLatencySample> awaiting_controller_, awaiting_mux_;
+  std::optional<std::size_t> awaiting_pose_;  // index into complete_
   std::vector<ChainLatencySample> complete_;
   int unmatched_ = 0, superseded_ = 0;
 };

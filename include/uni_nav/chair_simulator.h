@@ -5,11 +5,19 @@
 // deceleration limits (a change of direction first stops), ignores commands inside an optional dead band (a joystick
 // deflection too small to move the chair) and, when no command has arrived for cmd_timeout seconds, decelerates to a
 // stop. The pose is integrated exactly along the arc of each integration step.
+//
+// Optionally the chair drives on a Terrain (uni_nav/terrain.h; none: flat ground, the default): the base then follows
+// the surface (height, pitch and roll from its wheels' contact heights, e.g. down a curb cut), and a wheel going over
+// a step higher than max_step_height (an uncut curb), onto a staircase or into an obstacle is a terrain event: the
+// chair stops there and ignores further commands until reset().
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "uni_nav/terrain.h"
 
 namespace uni_nav {
 
@@ -41,9 +49,13 @@ struct ChairState {
   double linear = 0.0;   ///< m/s, base frame x
   double angular = 0.0;  ///< rad/s, about base frame z
   double distance = 0.0;  ///< m travelled (path length, either direction) since construction / reset
+  double z = 0.0;         ///< m, height of the base on the terrain (0 without one)
+  double roll = 0.0;      ///< rad, the base's attitude on the terrain (0 without one)
+  double pitch = 0.0;     ///< rad, positive: nose down
   double target_linear = 0.0;   ///< what the chair is ramping toward (after caps, dead band, timeout)
   double target_angular = 0.0;
   bool commanded = false;  ///< a command younger than cmd_timeout is being followed
+  bool stopped_by_terrain = false;  ///< a terrain event stopped the chair (event() says which)
   std::string reason;      ///< what the chair is doing, for logs and diagnostics
 };
 
@@ -63,8 +75,16 @@ class ChairSimulator {
   /// ignored.
   const ChairState& update(double now);
 
-  /// Puts the chair at rest at (x, y, yaw), forgets the command and the clock; distance starts again at 0.
+  /// Puts the chair at rest at (x, y, yaw), forgets the command, the clock and a terrain event; distance starts again
+  /// at 0.
   void reset(double x = 0.0, double y = 0.0, double yaw = 0.0);
+
+  /// Drives on `terrain` (not owned: it must outlive the simulator; nullptr: flat ground without events) with the
+  /// given wheels. `options` must be valid; throws std::invalid_argument otherwise. The attitude is evaluated at once;
+  /// a chair placed with a wheel on a staircase or in an obstacle has that event at once.
+  void setTerrain(const Terrain* terrain, const TraversabilityOptions& options = TraversabilityOptions());
+  /// The terrain event that stopped the chair, if one happened since construction / reset().
+  const std::optional<TerrainEvent>& event() const { return event_; }
 
   const ChairState& state() const { return state_; }
   const ChairSimulatorOptions& options() const { return options_; }
@@ -75,6 +95,9 @@ class ChairSimulator {
  private:
   void advance(double now);
   void step(double dt, double target_linear, double target_angular);
+  /// Contact heights and attitude at the current pose; checks for a terrain event against the previous heights
+  /// (first: only the surface kinds). Returns true if an event happened.
+  bool evaluateTerrain(bool first);
 
   ChairSimulatorOptions options_;
   ChairState state_;
@@ -86,6 +109,11 @@ class ChairSimulator {
   uint64_t clock_jumps_ = 0;
   uint64_t rejected_commands_ = 0;
   uint64_t commands_ = 0;
+  const Terrain* terrain_ = nullptr;
+  TraversabilityOptions traversability_;
+  std::vector<double> contact_z_;
+  std::vector<SurfacePoint> contact_surface_;
+  std::optional<TerrainEvent> event_;
 };
 
 }  // namespace uni_nav

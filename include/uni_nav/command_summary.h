@@ -33,6 +33,10 @@ struct CommandTotals {
   int zero_cycles = 0;
   int policy_cycles = 0;  ///< cycles that forwarded a policy command (zero or not)
   int teleop_cycles = 0;
+  int moving_cycles = 0;         ///< cycles with a non-zero command: they moved the chair (cycles - zero_cycles)
+  int policy_moving_cycles = 0;  ///< of those, forwarded from the policy
+  int teleop_moving_cycles = 0;  ///< of those, from teleop
+  int policy_zero_cycles = 0;    ///< forwarded policy commands that were zero (the controller stopping, a stand-still)
   double max_linear = 0.0;
   double max_abs_angular = 0.0;
   double max_gap = 0.0;  ///< longest time between two consecutive commands (s)

@@ -60,18 +60,29 @@ void ChainLatencyTracker::muxCommand(double arrival) {
   awaiting_mux_->mux_arrival = arrival;
   complete_.push_back(*awaiting_mux_);
   awaiting_mux_.reset();
+  awaiting_pose_ = complete_.size() - 1;
+}
+
+void ChainLatencyTracker::chairPose(double arrival) {
+  if (!awaiting_pose_ || arrival < complete_[*awaiting_pose_].mux_arrival) return;
+  complete_[*awaiting_pose_].pose_arrival = arrival;
+  awaiting_pose_.reset();
 }
 
 ChainLatencyStats ChainLatencyTracker::stats() const {
-  std::vector<double> r, p, c, m, t;
+  std::vector<double> r, p, c, m, t, ch, l;
   for (const auto& s : complete_) {
     r.push_back(s.receiver());
     p.push_back(s.policy());
     c.push_back(s.controller());
     m.push_back(s.mux());
     t.push_back(s.total());
+    if (s.hasPose()) {
+      ch.push_back(s.chair());
+      l.push_back(s.loop());
+    }
   }
-  return {percentiles(r), percentiles(p), percentiles(c), percentiles(m), percentiles(t)};
+  return {percentiles(r), percentiles(p), percentiles(c), percentiles(m), percentiles(t), percentiles(ch), percentiles(l)};
 }
 
 }  // namespace uni_nav

@@ -68,12 +68,82 @@ void ChairSimulator::reset(double x, double y, double yaw) {
   started_ = false;
   have_command_ = false;
   command_linear_ = command_angular_ = 0.0;
+  event_.reset();
+  if (terrain_) evaluateTerrain(true);
+}
+
+void ChairSimulator::setTerrain(const Terrain* terrain, const TraversabilityOptions& options) {
+  const auto problems = options.validate();
+  if (!problems.empty()) throw std::invalid_argument("TraversabilityOptions: " + problems.front());
+  terrain_ = terrain;
+  traversability_ = options;
+  event_.reset();
+  state_.stopped_by_terrain = false;
+  state_.z = state_.roll = state_.pitch = 0.0;
+  if (terrain_) evaluateTerrain(true);
+}
+
+bool ChairSimulator::evaluateTerrain(bool first) {
+  const auto& contacts = traversability_.contacts;
+  const double c = std::cos(state_.yaw), s = std::sin(state_.yaw);
+  std::vector<double> z(contacts.size());
+  std::vector<SurfacePoint> surface(contacts.size());
+  std::optional<TerrainEvent> ev;
+  for (size_t i = 0; i < contacts.size(); ++i) {
+    const double wx = state_.x + c * contacts[i].x - s * contacts[i].y;
+    const double wy = state_.y + s * contacts[i].x + c * contacts[i].y;
+    surface[i] = terrain_->at(wx, wy);
+    z[i] = surface[i].z;
+    if (ev) continue;  // the first wheel in trouble is the event
+    TerrainEvent e;
+    e.t = state_.t;
+    e.contact = contacts[i].name;
+    e.x = wx;
+    e.y = wy;
+    e.chair_x = state_.x;
+    e.chair_y = state_.y;
+    e.chair_yaw = state_.yaw;
+    if (surface[i].kind == SurfaceKind::kStairs) {
+      e.kind = "staircase";
+      e.detail = format("%s is on a staircase (%s) at (%.3f, %.3f)", e.contact.c_str(), surface[i].feature.c_str(),
+                        wx, wy);
+      ev = e;
+    } else if (surface[i].kind == SurfaceKind::kObstacle) {
+      e.kind = "obstacle";
+      e.detail = format("%s ran into an obstacle (%s) at (%.3f, %.3f)", e.contact.c_str(), surface[i].feature.c_str(),
+                        wx, wy);
+      ev = e;
+    } else if (!first && i < contact_z_.size() && std::abs(z[i] - contact_z_[i]) > traversability_.max_step_height) {
+      e.kind = "uncut_curb";
+      e.step_height = z[i] - contact_z_[i];
+      e.detail = format("%s went %s a %.3f m step (over %g m: an uncut curb edge) from %s onto %s at (%.3f, %.3f)",
+                        e.contact.c_str(), e.step_height < 0 ? "down" : "up", std::abs(e.step_height),
+                        traversability_.max_step_height, contact_surface_[i].feature.c_str(),
+                        surface[i].feature.c_str(), wx, wy);
+      ev = e;
+    }
+  }
+  const BaseAttitude a = fitBaseAttitude(contacts, z);
+  state_.z = a.z;
+  state_.roll = a.roll;
+  state_.pitch = a.pitch;
+  contact_z_ = std::move(z);
+  contact_surface_ = std::move(surface);
+  if (!ev) return false;
+  event_ = ev;
+  state_.linear = state_.angular = 0.0;
+  state_.target_linear = state_.target_angular = 0.0;
+  state_.commanded = false;
+  state_.stopped_by_terrain = true;
+  state_.reason = "stopped by the terrain: " + event_->detail;
+  return true;
 }
 
 void ChairSimulator::command(double now, double linear, double angular) {
   if (!std::isfinite(now)) return;
   advance(now);
   ++commands_;
+  if (event_) return;  // stopped where the terrain event happened
   if (!std::isfinite(linear) || !std::isfinite(angular)) {
     ++rejected_commands_;
     linear = angular = 0.0;
@@ -96,6 +166,11 @@ void ChairSimulator::advance(double now) {
   if (!started_) {
     started_ = true;
     state_.t = now;
+    if (event_) event_->t = now;  // placed in trouble: the event is at the start
+    return;
+  }
+  if (event_) {  // the chair stays where the terrain stopped it
+    state_.t = std::max(state_.t, now);
     return;
   }
   if (now < state_.t) {
@@ -121,6 +196,7 @@ void ChairSimulator::advance(double now) {
     step(dt, fresh ? command_linear_ : 0.0, fresh ? command_angular_ : 0.0);
     state_.t = end;
     state_.commanded = fresh;
+    if (terrain_ && evaluateTerrain(false)) return;
   }
   state_.commanded = have_command_ && state_.t < timeout_at;
   if (state_.commanded) {

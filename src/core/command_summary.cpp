@@ -36,6 +36,13 @@ std::optional<IntervalRow> CommandSummary::add(const CommandSample& s) {
   }
   if (s.source == "policy") totals_.policy_cycles++;
   if (s.source == "teleop") totals_.teleop_cycles++;
+  if (!zero) {
+    totals_.moving_cycles++;
+    if (s.source == "policy") totals_.policy_moving_cycles++;
+    if (s.source == "teleop") totals_.teleop_moving_cycles++;
+  } else if (s.source == "policy") {
+    totals_.policy_zero_cycles++;
+  }
   totals_.max_linear = std::max(totals_.max_linear, s.cmd.linear);
   totals_.max_abs_angular = std::max(totals_.max_abs_angular, std::abs(s.cmd.angular));
   if (have_last_) totals_.max_gap = std::max(totals_.max_gap, s.t - last_t_);

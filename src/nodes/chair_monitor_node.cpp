@@ -3,14 +3,20 @@
 // reason is the waypoint controller's (stand-still prediction, stale waypoints...). See README.md, "ROS API".
 // When the chain runs from a camera (demo.launch, wheelchair.launch) it also counts frames and policy steps and
 // measures the camera-frame-to-cmd_vel latency by stage (uni_nav/chain_latency.h) from the messages' receipt times.
+// With odometry (odom: sim_chair_node's or the chair's) it adds the stage cmd_vel -> pose and what the chair did
+// (distance, where it ended), and a simulated chair's terrain event (sim_chair/event).
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/Twist.h>
+#include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CompressedImage.h>
 
+#include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
 
+#include "uni_nav/ChairEvent.h"
 #include "uni_nav/ControllerState.h"
 #include "uni_nav/MuxState.h"
 #include "uni_nav/Waypoints.h"
@@ -35,6 +41,8 @@ class ChairMonitorNode {
     diagnostics_sub_ = nh.subscribe("/diagnostics", 20, &ChairMonitorNode::onDiagnostics, this);
     policy_cmd_sub_ = nh.subscribe("cmd_vel_policy", 100, &ChairMonitorNode::onPolicyCmd, this,
                                    ros::TransportHints().tcpNoDelay());
+    odom_sub_ = nh.subscribe("odom", 100, &ChairMonitorNode::onOdom, this, ros::TransportHints().tcpNoDelay());
+    event_sub_ = nh.subscribe("sim_chair/event", 1, &ChairMonitorNode::onEvent, this);
     std::printf("%8s  %-7s %7s %7s %7s %6s  %s\n", "t [s]", "source", "v mean", "v max", "|w|max", "zeros",
                 "reason (end of interval)");
     std::fflush(stdout);
@@ -43,10 +51,11 @@ class ChairMonitorNode {
   void finish() {
     if (auto row = summary_.flush()) print(*row);
     const CommandTotals& t = summary_.totals();
-    std::printf("\nsummary: %d cmd_vel messages received, %d forwarded policy, %d teleop, %d zero; max linear %.3f "
-                "m/s, max |angular| %.3f rad/s, longest gap %.3f s\n",
-                t.cycles, t.policy_cycles, t.teleop_cycles, t.zero_cycles, t.max_linear, t.max_abs_angular,
-                t.max_gap);
+    std::printf("\nsummary: %d cmd_vel cycles: %d moved the chair (%d policy, %d teleop), %d zero (%d of them "
+                "forwarded policy zeros: the controller stopping); max linear %.3f m/s, max |angular| %.3f rad/s, "
+                "longest gap %.3f s\n",
+                t.cycles, t.moving_cycles, t.policy_moving_cycles, t.teleop_moving_cycles, t.zero_cycles,
+                t.policy_zero_cycles, t.max_linear, t.max_abs_angular, t.max_gap);
     for (const auto& kv : t.zero_reasons) std::printf("  zero cycles %6d  %s\n", kv.second, kv.first.c_str());
     if (frames_ > 0 || policy_steps_ > 0) {
       const double span = last_frame_ - first_frame_;
@@ -72,9 +81,24 @@ class ChairMonitorNode {
       row("controller (waypoints -> cmd_vel_policy)", st.controller);
       row("mux (cmd_vel_policy -> cmd_vel)", st.mux);
       row("total (capture -> cmd_vel)", st.total);
+      if (st.chair.n > 0) {
+        row("chair (cmd_vel -> odom pose)", st.chair);
+        row("loop (capture -> the pose it commanded)", st.loop);
+      }
       if (latency_.unmatchedWaypoints() || latency_.supersededWaypoints())
         std::printf("  (%d waypoints without a received frame, %d superseded before a controller cycle)\n",
                     latency_.unmatchedWaypoints(), latency_.supersededWaypoints());
+    }
+    if (odom_count_ > 0) {
+      std::printf("chair: travelled %.2f m (odom), from (%.2f, %.2f, yaw %.2f rad) to (%.2f, %.2f, yaw %.2f rad)\n",
+                  travelled_, first_x_, first_y_, first_yaw_, last_x_, last_y_, last_yaw_);
+    }
+    if (event_) {
+      std::printf("chair: TERRAIN EVENT at %.1f s (%s): %s -- the chair stopped there\n",
+                  have_start_ ? (event_->header.stamp - start_).toSec() : 0.0, event_->kind.c_str(),
+                  event_->detail.c_str());
+    } else if (event_seen_) {
+      std::printf("chair: no terrain event (no curb, staircase or obstacle hit)\n");
     }
     std::fflush(stdout);
   }
@@ -116,6 +140,27 @@ class ChairMonitorNode {
     latency_.controllerCommand(ev.getReceiptTime().toSec());
   }
 
+  void onOdom(const ros::MessageEvent<nav_msgs::Odometry const>& ev) {
+    latency_.chairPose(ev.getReceiptTime().toSec());
+    const auto& p = ev.getMessage()->pose.pose;
+    const double yaw = 2.0 * std::atan2(p.orientation.z, p.orientation.w);  // planar part (sim: small roll/pitch)
+    if (odom_count_++ == 0) {
+      first_x_ = p.position.x;
+      first_y_ = p.position.y;
+      first_yaw_ = std::atan2(std::sin(yaw), std::cos(yaw));
+    } else {
+      travelled_ += std::hypot(p.position.x - last_x_, p.position.y - last_y_);
+    }
+    last_x_ = p.position.x;
+    last_y_ = p.position.y;
+    last_yaw_ = std::atan2(std::sin(yaw), std::cos(yaw));
+  }
+
+  void onEvent(const ChairEvent::ConstPtr& msg) {
+    event_seen_ = true;
+    if (!msg->kind.empty()) event_ = *msg;
+  }
+
   void onCmd(const ros::MessageEvent<geometry_msgs::Twist const>& ev) {
     const geometry_msgs::Twist::ConstPtr msg = ev.getMessage();
     latency_.muxCommand(ev.getReceiptTime().toSec());
@@ -142,7 +187,12 @@ class ChairMonitorNode {
   CommandSummary summary_;
   double duration_;
   ros::Subscriber cmd_sub_, state_sub_, controller_sub_, frame_sub_, waypoints_sub_, policy_cmd_sub_,
-      diagnostics_sub_;
+      diagnostics_sub_, odom_sub_, event_sub_;
+  int odom_count_ = 0;
+  double travelled_ = 0.0, first_x_ = 0.0, first_y_ = 0.0, first_yaw_ = 0.0, last_x_ = 0.0, last_y_ = 0.0,
+         last_yaw_ = 0.0;
+  std::optional<ChairEvent> event_;
+  bool event_seen_ = false;
   std::map<std::string, std::string> policy_diag_;
   ChainLatencyTracker latency_;
   int frames_ = 0, policy_steps_ = 0, reached_steps_ = 0;

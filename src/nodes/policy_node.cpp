@@ -36,6 +36,7 @@
 #include "uni_nav/SetGoal.h"
 #include "uni_nav/SetMode.h"
 #include "uni_nav/Waypoints.h"
+#include "uni_nav/policy/overlay.h"
 #include "uni_nav/policy/policy.h"
 #include "uni_nav/policy/topomap_io.h"
 #include "uni_nav/ros/image_conversion.h"
@@ -422,45 +423,52 @@ class PolicyNode {
     samples_pub_.publish(array);
   }
 
+  // The frame with the waypoints (uni_nav/policy/overlay.h: projected where the camera sees them, a band below the
+  // frame for those below its edge, a top-down inset of all of them), whatever the prediction.
   void publishOverlay(const Waypoints& out, const sensor_msgs::CameraInfo::ConstPtr& info,
                       const std::string& camera_frame, const ros::Time& capture) {
     cv::Mat img;
     cv::cvtColor(newest_rgb_, img, cv::COLOR_RGB2BGR);
-    std::string text = model_name_ + (policy_->info().random_init ? " (random init)" : "") + "  d=" +
-                       std::to_string(static_cast<int>(std::lround(out.distance)));
-    const bool have_k = info && info->K[0] > 0 && info->K[4] > 0 && info->width > 0;
-    if (!have_k) text += "  no camera_info: waypoints not projected";
-    if (have_k) {
+    policy::OverlayInput in;
+    in.text = model_name_ + (policy_->info().random_init ? " (random init)" : "") + "  d=" +
+              std::to_string(static_cast<int>(std::lround(out.distance)));
+    in.reached_goal = out.reached_goal;
+    in.track_index = out.track_index;
+    for (const auto& p : out.poses) in.waypoints.push_back({p.position.x, p.position.y});
+    in.have_intrinsics = info && info->K[0] > 0 && info->K[4] > 0 && info->width > 0;
+    if (in.have_intrinsics) {
       // Intrinsics scaled to the decoded image size (the receiver may decode at a reduced scale).
       const double sx = static_cast<double>(img.cols) / info->width, sy = static_cast<double>(img.rows) / info->height;
-      try {
-        geometry_msgs::TransformStamped t = tf_buffer_.lookupTransform(camera_frame, o_.base_frame, ros::Time(0));
-        std::vector<cv::Point> pts;
-        for (size_t i = 0; i < out.poses.size(); ++i) {
-          geometry_msgs::Point p_cam;
-          tf2::doTransform(out.poses[i].position, p_cam, t);
-          if (p_cam.z <= 0.05) continue;
-          const double u = (info->K[0] * p_cam.x / p_cam.z + info->K[2]) * sx;
-          const double v = (info->K[4] * p_cam.y / p_cam.z + info->K[5]) * sy;
-          pts.emplace_back(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)));
-          const bool tracked = static_cast<int>(i) == out.track_index;
-          cv::circle(img, pts.back(), tracked ? 9 : 5, tracked ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 255, 255),
-                     cv::FILLED);
-        }
-        if (pts.size() > 1) cv::polylines(img, pts, false, cv::Scalar(0, 255, 255), 2);
-      } catch (const tf2::TransformException& e) {
-        text += "  no tf for the overlay";
-      }
+      in.fx = info->K[0] * sx;
+      in.cx = (info->K[2] + 0.5) * sx - 0.5;
+      in.fy = info->K[4] * sy;
+      in.cy = (info->K[5] + 0.5) * sy - 0.5;
     }
-    cv::putText(img, text, cv::Point(10, 28), cv::FONT_HERSHEY_SIMPLEX, 0.8, cv::Scalar(255, 255, 255), 2);
+    try {
+      const geometry_msgs::TransformStamped t = tf_buffer_.lookupTransform(camera_frame, o_.base_frame, ros::Time(0));
+      tf2::Transform cam_from_base;
+      tf2::fromMsg(t.transform, cam_from_base);
+      const tf2::Matrix3x3 R(cam_from_base.getRotation());
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) in.R[static_cast<size_t>(r * 3 + c)] = R[r][c];
+        in.t[static_cast<size_t>(r)] = cam_from_base.getOrigin()[r];
+      }
+      in.have_pose = true;
+      const tf2::Vector3 cam_in_base = cam_from_base.inverse().getOrigin();
+      in.camera_x = cam_in_base.x();
+      in.camera_y = cam_in_base.y();
+    } catch (const tf2::TransformException&) {
+      in.have_pose = false;
+    }
+    const cv::Mat canvas = policy::drawWaypointOverlay(img, in);
     sensor_msgs::Image msg;
     msg.header.stamp = capture;
     msg.header.frame_id = camera_frame;
     msg.encoding = "bgr8";
-    msg.width = img.cols;
-    msg.height = img.rows;
-    msg.step = img.cols * 3;
-    msg.data.assign(img.data, img.data + img.total() * 3);
+    msg.width = canvas.cols;
+    msg.height = canvas.rows;
+    msg.step = canvas.cols * 3;
+    msg.data.assign(canvas.data, canvas.data + canvas.total() * 3);
     overlay_pub_.publish(msg);
   }
 

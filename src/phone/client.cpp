@@ -18,13 +18,13 @@
 namespace uni_nav {
 namespace phone {
 
-namespace {
-
 int64_t monotonicNs() {
   timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
+
+namespace {
 
 int remainingMs(int64_t deadline_ns) {
   const int64_t left = deadline_ns - monotonicNs();

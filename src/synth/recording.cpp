@@ -16,6 +16,7 @@
 #include "uni_nav/synth/route.h"
 #include "uni_nav/synth/scene.h"
 #include "uni_nav/synth/sensors.h"
+#include "uni_nav/synth/view.h"
 
 namespace uni_nav {
 namespace synth {
@@ -33,7 +34,6 @@ constexpr uint64_t kGpsOffsetNs = 500000000;    // first fix 0.5 s in
 constexpr uint64_t kAudioPeriodNs = 100000000;  // 100 ms packets
 constexpr uint64_t kCalibrationPeriodNs = 10000000000ull;
 constexpr int kAudioRate = 16000;
-constexpr double kRenderRadius = 260.0;  // m of street drawn around the camera (haze hides the cut)
 constexpr uint64_t kNever = std::numeric_limits<uint64_t>::max();
 
 mcap::Time toTime(uint64_t ns) {
@@ -197,9 +197,7 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   const DepthModel depth_model;
   const Intrinsics K = rgbIntrinsics(o);
   const Intrinsics Kd = depthIntrinsics(K);
-  const int rw = std::max(16, static_cast<int>(std::lround(o.width * o.render_scale)));
-  const int rh = std::max(16, static_cast<int>(std::lround(o.height * o.render_scale)));
-  const Intrinsics Kr = K.scaled(static_cast<double>(rw) / o.width, static_cast<double>(rh) / o.height, rw, rh);
+  const Intrinsics Kr = renderIntrinsics(K, o.render_scale);
 
   Output out;
   UNI_SYNTH_TRY(out.open(o.out_path));
@@ -268,20 +266,15 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
     const double t = tmin * 1e-9;
     if (tf == tmin) {
       const Eigen::Isometry3d pose = route.pose(t);
-      scene.frame(pose.translation(), kRenderRadius, &frame_scene);
-      if (o.pedestrians) pedestrians.addTo(t, pose.translation(), kRenderRadius, &frame_scene);
       if (tf >= next_cal) {
         UNI_SYNTH_TRY(out.put(ch_rgb_cal, ns, calibration(K, ns)));
         UNI_SYNTH_TRY(out.put(ch_depth_cal, ns, calibration(Kd, ns)));
         next_cal += kCalibrationPeriodNs;
       }
       // RGB.
-      renderRgb(frame_scene, pose, Kr, &small, &caster);
-      if (rw != o.width || rh != o.height) {
-        cv::resize(small, full, cv::Size(o.width, o.height), 0, 0, cv::INTER_LINEAR);
-      } else {
-        full = small;
-      }
+      scene.frame(pose.translation(), kRenderRadius, &frame_scene);
+      if (o.pedestrians) pedestrians.addTo(t, pose.translation(), kRenderRadius, &frame_scene);
+      renderRgbFrame(frame_scene, pose, K, Kr, &caster, &small, &full);
       jpeg.stamp = toTime(ns);
       jpeg.frame_id = "camera";
       jpeg.format = "jpeg";
@@ -422,8 +415,8 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   sj["frames"] = frames;
   json cam;
   cam["rgb"] = intrinsicsJson(K);
-  cam["rgb_rendered_at"] = json::array({rw, rh});
-  cam["rgb_upscaling"] = (rw != o.width || rh != o.height) ? "bilinear (cv::resize INTER_LINEAR)" : "none";
+  cam["rgb_rendered_at"] = json::array({Kr.width, Kr.height});
+  cam["rgb_upscaling"] = (Kr.width != o.width || Kr.height != o.height) ? "bilinear (cv::resize INTER_LINEAR)" : "none";
   cam["depth"] = intrinsicsJson(Kd);
   cam["depth_geometry"] = "same optical centre and orientation as RGB; the 256x192 depth covers the 4:3 sensor "
                           "whose 16:9 centre crop the RGB image is";

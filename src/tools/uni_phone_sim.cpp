@@ -1,23 +1,19 @@
 // uni_phone_sim: plays the phone. Streams the RGB frames (original JPEG bytes) and intrinsics of an MCAP recording
 // over the phone protocol (docs/phone-protocol.md) to phone_receiver_node, in real time, answering the receiver's
 // clock pings from a simulated phone clock (offset, jitter). `uni_phone_sim --help`.
-#include <time.h>
-
 #include <algorithm>
-#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <random>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "uni_nav/phone/camera_model.h"
 #include "uni_nav/phone/client.h"
 #include "uni_nav/phone/jpeg.h"
+#include "uni_nav/phone/sim_phone.h"
 #include "uni_nav/recording/profile.h"
 #include "uni_nav/recording/reader.h"
 
@@ -61,12 +57,6 @@ Exit status: 0 done, 1 failure (unreadable recording, no RGB stream, bad key fil
 
 volatile std::sig_atomic_t g_stop = 0;
 void onSignal(int) { g_stop = 1; }
-
-int64_t monoNs() {
-  timespec ts;
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 bool parseDouble(const std::string& s, double* out) {
   char* end = nullptr;
@@ -156,43 +146,21 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, onSignal);
   std::signal(SIGPIPE, SIG_IGN);
 
-  const int64_t offset_ns = static_cast<int64_t>(std::llround(offset_s * 1e9));
-  std::mt19937_64 rng(static_cast<uint64_t>(seed));
-  std::normal_distribution<double> noise(0.0, jitter_ms * 1e6);
-  // Each reading is off by Gaussian jitter, but the clock stays monotonic (as a phone's is): never below the last one.
-  int64_t last_reading = 0;
-  auto phone_clock = [&]() -> int64_t {
-    const double j = jitter_ms > 0 ? noise(rng) : 0.0;
-    last_reading = std::max(last_reading + 1, monoNs() + offset_ns + static_cast<int64_t>(std::llround(j)));
-    return last_reading;
-  };
-  phone::ClientOptions co;
-  co.host = host;
-  co.port = static_cast<uint16_t>(port);
-  co.key = key;
-  co.client_id = client_id;
-  co.clock = phone_clock;
-  phone::Client client(co);
-
-  uint64_t sent = 0, reconnects = 0, skipped = 0;  // skipped: not connected, or overdue after a reconnect
-  double backoff = 0.2;
-  auto ensure_connected = [&]() {
-    while (!client.connected() && !g_stop) {
-      const phone::Status s = client.connect();
-      if (s) {
-        if (!quiet) std::fprintf(stderr, "uni_phone_sim: connected to %s:%d\n", host.c_str(), static_cast<int>(port));
-        backoff = 0.2;
-        return true;
-      }
-      ++reconnects;
-      std::fprintf(stderr, "uni_phone_sim: %s:%d: %s; retrying in %.1f s\n", host.c_str(), static_cast<int>(port),
-                   s.describe().c_str(), backoff);
-      std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
-      backoff = std::min(5.0, backoff * 2.0);
-      return false;
-    }
-    return client.connected();
-  };
+  phone::SimulatedPhoneOptions po;
+  po.client.host = host;
+  po.client.port = static_cast<uint16_t>(port);
+  po.client.key = key;
+  po.client.client_id = client_id;
+  po.clock_offset_s = offset_s;
+  po.jitter_ms = jitter_ms;
+  po.seed = static_cast<uint64_t>(seed);
+  phone::SimulatedPhone sim(po, [quiet](const std::string& line) {
+    if (!quiet || line.rfind("connected", 0) != 0) std::fprintf(stderr, "uni_phone_sim: %s\n", line.c_str());
+  });
+  phone::Client& client = sim.client();
+  uint64_t sent = 0, skipped = 0;  // skipped: not connected, or overdue after a reconnect
+  auto stop = []() { return g_stop != 0; };
+  auto ensure_connected = [&]() { return g_stop ? sim.connected() : sim.ensureConnected(); };
 
   const recording::RecordingInfo& info = reader.info();
   recording::ReadOptions ro;
@@ -216,28 +184,18 @@ int main(int argc, char** argv) {
       const auto* img = smp.rgb();
       if (!img) return true;
       if (wall0 == 0) {
-        wall0 = monoNs();
+        wall0 = phone::monotonicNs();
         log0 = smp.log_time;
       }
       const int64_t due = wall0 + static_cast<int64_t>((smp.log_time - log0) / rate);
-      // Wait for the frame's time, answering pings meanwhile.
-      while (!g_stop) {
-        const int64_t left = due - monoNs();
-        if (left <= 0) break;
-        if (client.connected()) {
-          const phone::Status ss = client.service(static_cast<int>(std::min<int64_t>(left / 1000000 + 1, 20)));
-          if (!ss) std::fprintf(stderr, "uni_phone_sim: connection lost: %s\n", ss.describe().c_str());
-        } else {
-          std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<int64_t>(left, 20000000)));
-        }
-      }
+      sim.waitUntil(due, stop);  // answering pings meanwhile
       // Frames whose time passed while (re)connecting are skipped, not sent in a burst: a camera does not queue.
-      if (!ensure_connected() || monoNs() - due > static_cast<int64_t>(50e6)) {
+      if (!ensure_connected() || phone::monotonicNs() - due > static_cast<int64_t>(50e6)) {
         ++skipped;
         return true;
       }
       fi = phone::FrameInfo();
-      fi.capture_time_ns = static_cast<uint64_t>(phone_clock());
+      fi.capture_time_ns = static_cast<uint64_t>(sim.clock().now());
       int w = 0, h = 0;
       if (phone::readJpegSize(img->data.data(), img->data.size(), &w, &h)) {
         fi.width = static_cast<uint32_t>(w);
@@ -251,10 +209,7 @@ int main(int argc, char** argv) {
         fi.has_intrinsics = true;
         fi.intrinsics = {m.K[0], m.K[4], m.K[2], m.K[5]};
       }
-      const phone::Status fs = client.sendFrame(fi, img->data.data(), img->data.size());
-      if (!fs) {
-        std::fprintf(stderr, "uni_phone_sim: frame not sent: %s\n", fs.describe().c_str());
-        client.abort();
+      if (!sim.send(fi, img->data.data(), img->data.size())) {
         ++skipped;
         return true;
       }
@@ -271,9 +226,9 @@ int main(int argc, char** argv) {
     });
     if (!s) std::fprintf(stderr, "uni_phone_sim: %s: %s\n", file.c_str(), s.describe().c_str());
   } while (loop && !g_stop && !(frames_limit > 0 && sent >= frames_limit));
-  if (client.connected()) client.close();
+  sim.close();
   std::fprintf(stderr, "uni_phone_sim: done: %" PRIu64 " frames sent, %" PRIu64 " skipped (not connected / overdue), %" PRIu64
                " reconnect attempts, %" PRIu64 " pings answered\n",
-               sent, skipped, reconnects, client.pingsAnswered());
+               sent, skipped, sim.connectFailures(), client.pingsAnswered());
   return kExitOk;
 }

@@ -85,5 +85,32 @@ TEST(ChainLatency, StatsOverSamples) {
   EXPECT_NEAR(s.total.p50, 0.0655, 1e-9);
 }
 
+// The loop's last stage: the first chair pose (odometry) after the cmd_vel; poses before it do not count, and samples
+// without one are left out of the chair and loop statistics only.
+TEST(ChainLatency, ChairPoseCloseTheLoop) {
+  ChainLatencyTracker t;
+  t.chairPose(0.5);  // nothing awaits a pose yet
+  t.frame(1.0, 1.02);
+  t.waypoints(1.0, 1.10);
+  t.controllerCommand(1.12);
+  t.chairPose(1.125);  // before the cmd_vel: not this sample's
+  t.muxCommand(1.13);
+  t.chairPose(1.145);
+  t.chairPose(1.165);  // the first one after the cmd_vel counted
+  t.frame(2.0, 2.02);
+  t.waypoints(2.0, 2.10);
+  t.controllerCommand(2.12);
+  t.muxCommand(2.13);  // no pose after this one
+  ASSERT_EQ(t.samples().size(), 2u);
+  EXPECT_TRUE(t.samples()[0].hasPose());
+  EXPECT_NEAR(t.samples()[0].chair(), 0.015, 1e-9);
+  EXPECT_NEAR(t.samples()[0].loop(), 0.145, 1e-9);
+  EXPECT_FALSE(t.samples()[1].hasPose());
+  const ChainLatencyStats st = t.stats();
+  EXPECT_EQ(st.total.n, 2u);
+  EXPECT_EQ(st.chair.n, 1u);
+  EXPECT_NEAR(st.loop.p50, 0.145, 1e-9);
+}
+
 }  // namespace
 }  // namespace uni_nav

@@ -39,5 +39,38 @@ TEST(CommandSummary, RowsPerIntervalAndTotals) {
   EXPECT_NEAR(t.max_gap, 0.05, 1e-9);
 }
 
+// The policy's own zeros (the controller stopping) are forwarded policy cycles but did not move the chair: the moving
+// cycles and the zero cycles add up to the total.
+TEST(CommandSummary, MovingCyclesExcludeThePolicysZeros) {
+  CommandSummary s(1.0);
+  for (int i = 0; i < 100; ++i) {
+    CommandSample c;
+    c.t = i * 0.05;
+    if (i < 10) {
+      c.source = "none";  // disarmed
+    } else if (i < 50) {
+      c.source = "policy";
+      c.cmd = Twist2D{0.25, 0.0};
+    } else if (i < 80) {
+      c.source = "policy";  // forwarded, but the controller says stop
+    } else if (i < 90) {
+      c.source = "teleop";
+      c.cmd = Twist2D{0.0, 0.3};  // turning on the spot moves the chair too
+    } else {
+      c.source = "teleop";
+    }
+    s.add(c);
+  }
+  const auto& t = s.totals();
+  EXPECT_EQ(t.cycles, 100);
+  EXPECT_EQ(t.policy_cycles, 70);
+  EXPECT_EQ(t.policy_moving_cycles, 40);
+  EXPECT_EQ(t.policy_zero_cycles, 30);
+  EXPECT_EQ(t.teleop_moving_cycles, 10);
+  EXPECT_EQ(t.moving_cycles, 50);
+  EXPECT_EQ(t.zero_cycles, 50);
+  EXPECT_EQ(t.moving_cycles + t.zero_cycles, t.cycles);
+}
+
 }  // namespace
 }  // namespace uni_nav

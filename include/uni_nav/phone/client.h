@@ -16,6 +16,9 @@
 namespace uni_nav {
 namespace phone {
 
+/// This machine's CLOCK_MONOTONIC, ns (the laptop's clock of the protocol; a simulated phone's clock is built on it).
+int64_t monotonicNs();
+
 struct ClientOptions {
   std::string host = "127.0.0.1";  ///< name or address
   uint16_t port = 0;
