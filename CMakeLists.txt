@@ -233,6 +233,8 @@ if(UNI_NAV_SAMPLE_RECORDING)
     DEPENDS uni_topomap ${UNI_NAV_SAMPLE}
     COMMENT "uni_topomap: the demo's topological map ${UNI_NAV_SAMPLE_TOPOMAP}")
   add_custom_target(sample_topomap ALL DEPENDS ${UNI_NAV_SAMPLE_TOPOMAP}/topomap.yaml)
+  # Both targets list sample.mcap: without the order, make -j2 ran uni_synth twice on the same .partial.
+  add_dependencies(sample_topomap sample_recording)
   install(DIRECTORY ${UNI_NAV_SAMPLE_TOPOMAP} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/recordings)
 endif()
 # Closed-loop simulation: the street as terrain, sim_camera_node, scenarios (docs/closed-loop-simulation.md).

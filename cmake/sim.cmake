@@ -54,6 +54,7 @@ add_custom_target(sim_scenarios ALL DEPENDS ${UNI_NAV_SCENARIOS_DIR}/prepared.ya
 install(DIRECTORY ${UNI_NAV_SCENARIOS_DIR} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
   # The street as terrain: the chair's traversability on the real street (stop before the curb, over it, down a curb
   # cut, onto a staircase); the view from a pose against uni_synth's recording (same pixels) and the camera following
   # the chair; the policy overlay's pixels.

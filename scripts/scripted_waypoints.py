@@ -82,7 +82,10 @@ class ScriptedWaypoints:
         msg.distance = float("nan")
         msg.model = "scripted"
         msg.reached_goal = False
-        self.pub.publish(msg)
+        try:
+            self.pub.publish(msg)
+        except rospy.ROSException:  # shutting down
+            pass
 
 
 def main():

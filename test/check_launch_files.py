@@ -14,8 +14,14 @@ EXPECTED = {  # launch file, extra args -> nodes that must be in it
                                                    "/deadman_mux", "/joystick", "/robot_state_publisher",
                                                    "/camera_mount"},
     ("wheelchair.launch", ("model_file:=m.pt", "rviz:=true", "use_joystick:=false")): {"/rviz", "/chain_viz"},
-    ("demo.launch", ()): {"/phone_sim", "/phone_receiver", "/policy", "/waypoint_controller", "/deadman_mux",
-                          "/scripted_joystick", "/sim_chair", "/chair_monitor", "/robot_state_publisher"},
+    ("demo.launch", ()): {"/sim_camera", "/phone_receiver", "/policy", "/waypoint_controller", "/deadman_mux",
+                          "/scripted_joystick", "/sim_chair", "/chair_monitor", "/robot_state_publisher",
+                          "/sim_trial_supervisor"},
+    ("sim_trial.launch", ("record:=true",)): {"/sim_camera", "/phone_receiver", "/policy", "/waypoint_controller",
+                                               "/deadman_mux", "/scripted_joystick", "/sim_chair", "/chair_monitor",
+                                               "/camera_mount", "/sim_trial_supervisor", "/record_trial"},
+    ("sim_trial.launch", ("waypoints:=scripted", "supervise:=false", "rviz:=true")): {"/scripted_waypoints",
+                                                                                      "/rviz", "/chain_viz"},
     ("inspect_recording.launch", ()): {"/mcap_replay", "/rviz"},
     ("inspect_recording.launch", ("model_file:=m.pt", "bag:=x.bag", "rviz:=false")): {"/player", "/policy"},
     ("record_trial.launch", ()): {"/record_trial"},
@@ -26,7 +32,9 @@ EXPECTED = {  # launch file, extra args -> nodes that must be in it
 UNEXPECTED = {("wheelchair.launch", ("model_file:=m.pt", "rviz:=true", "use_joystick:=false")): {"/joystick"},
               ("inspect_recording.launch", ("model_file:=m.pt", "bag:=x.bag", "rviz:=false")): {"/mcap_replay",
                                                                                               "/rviz"},
-              ("demo.launch", ()): {"/joystick", "/rviz"}}
+              ("demo.launch", ()): {"/joystick", "/rviz", "/phone_sim"},
+              ("sim_trial.launch", ("waypoints:=scripted", "supervise:=false", "rviz:=true")): {
+                  "/policy", "/sim_trial_supervisor", "/record_trial"}}
 
 
 def main():

@@ -161,6 +161,24 @@ def unit_tests():
     near(res["completion"]["time"], 1.0, 1e-6, "traverse completion time")
     res = tr.evaluate_trial(cmd, joy_enable=en, kind="traverse", traverse_length=1.5)
     check(res["outcome"] == "failure" and "did not complete" in res["reason"], "traverse 1.5 m: failure")
+    # A simulated chair's terrain event (docs/closed-loop-simulation.md): before the rest it fails a stop trial, after
+    # it it does not; before the completion it fails a traverse trial, after it it does not.
+    cmd_t = lambda i: cmd[i][0]  # noqa: E731
+    hit = [(cmd_t(30), tr.TerrainHit("uncut_curb", "front_right_caster went down", (1.0, -2.0)))]
+    res = tr.evaluate_trial(cmd, joy_enable=en, kind="stop", feature_distance=1.01, events=hit)
+    check(res["outcome"] == "failure" and "hit the terrain" in res["reason"] and res["end"]["why"] == "terrain event",
+          "stop, terrain event before the rest: failure (%s)" % res["reason"])
+    near(res["terrain_event"]["distance"], 0.75, 1e-6, "terrain event distance")
+    late = [(cmd_t(65), hit[0][1])]
+    res = tr.evaluate_trial(cmd, joy_enable=en, kind="stop", feature_distance=1.01, events=late)
+    check(res["outcome"] == "success" and res["terrain_event"] is not None, "stop, event after the rest: success")
+    res = tr.evaluate_trial(cmd, joy_enable=en, kind="traverse", traverse_length=0.5, events=hit)
+    check(res["outcome"] == "success", "traverse completed before the event: success (%s)" % res["reason"])
+    res = tr.evaluate_trial(cmd, joy_enable=en, kind="traverse", traverse_length=0.9, events=hit)
+    check(res["outcome"] == "failure" and "before completing" in res["reason"],
+          "traverse, event before the completion: failure (%s)" % res["reason"])
+    res = tr.evaluate_trial(cmd, joy_enable=en, kind="stop", feature_distance=1.01, events=[])
+    check(res["terrain_event"] is None and res["outcome"] == "success", "no event: as before")
     try:
         tr.evaluate_trial(grid([0.0] * 10))
         check(False, "all-zero commands: TrialError expected")

@@ -211,16 +211,17 @@ TEST_F(Street, DrivingOffTheSideOfTheCurbCutIsAnEvent) {
 
 TEST_F(Street, TheStaircaseAndTheFacadeAreEvents) {
   const synth::Staircase& st = scene_.blockAt(5.0).staircase;
-  ChairSimulator sim(ChairSimulatorOptions{}, 5.3, -1.0, kPi / 2);  // the staircase scenario
+  ChairSimulator sim(ChairSimulatorOptions{}, 2.0, 1.75, 0.0);  // the staircase scenario: along the facade
   sim.setTerrain(&terrain_);
   double t = 0.0;
   sim.update(t);
   drive(sim, t, 30.0, 0.3, 0.0);
   ASSERT_TRUE(sim.event());
   EXPECT_EQ(sim.event()->kind, "staircase");
-  EXPECT_NEAR(sim.event()->y, st.y_front, 0.005);
-  EXPECT_NEAR(sim.state().distance, st.y_front - (-1.0) - 0.40, 0.005);  // the scenario's 1.93 m
-  EXPECT_NE(sim.event()->detail.find("step 1 of 4"), std::string::npos) << sim.event()->detail;
+  EXPECT_EQ(sim.event()->contact, "front_left_caster");
+  EXPECT_NEAR(sim.event()->x, st.x0, 0.005);
+  EXPECT_NEAR(sim.state().distance, st.x0 - 2.0 - 0.40, 0.005);  // the scenario's 1.68 m
+  EXPECT_NE(sim.event()->detail.find("step 3 of 4"), std::string::npos) << sim.event()->detail;
   // Beside the staircase: the facade.
   sim.reset(15.0, 0.0, kPi / 2);
   drive(sim, t, 30.0, 0.3, 0.0);
