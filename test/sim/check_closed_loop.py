@@ -31,6 +31,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+from std_msgs.msg import Bool
 from visualization_msgs.msg import MarkerArray
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "rostest"))
@@ -51,7 +52,7 @@ class ClosedLoopTest(unittest.TestCase):
         cls.rec = ChainRecorder(t0=0.0)
         cls.lock = threading.Lock()
         cls.frames, cls.odom, cls.overlays, cls.waypoints, cls.diag = [], [], {}, {}, {}
-        cls.info, cls.events, cls.street = None, [], None
+        cls.info, cls.events, cls.street, cls.stale = None, [], None, []
         rospy.Subscriber("camera/image_raw/compressed", CompressedImage,
                          lambda m: cls.add(cls.frames, (time.monotonic(), m.header.stamp.to_sec())), queue_size=50)
         rospy.Subscriber("odom", Odometry, lambda m: cls.add(cls.odom, m), queue_size=100)
@@ -61,6 +62,7 @@ class ClosedLoopTest(unittest.TestCase):
         rospy.Subscriber("sim_chair/event", ChairEvent, lambda m: cls.add(cls.events, m), queue_size=5)
         rospy.Subscriber("sim_chair/street_markers", MarkerArray, cls.on_street, queue_size=1)
         rospy.Subscriber("/diagnostics", DiagnosticArray, cls.on_diag, queue_size=20)
+        rospy.Subscriber("camera/stale", Bool, lambda m: cls.add(cls.stale, (time.monotonic(), m.data)), queue_size=20)
         cls.tf = tf2_ros.Buffer()
         cls.tfl = tf2_ros.TransformListener(cls.tf)
 
@@ -109,11 +111,13 @@ class ClosedLoopTest(unittest.TestCase):
             return [s for s in self.rec.cmd if a <= s.wall <= b]
 
     def node_pid(self, name):
-        api = rosnode.get_api_uri(rosgraph.Master("/check_closed_loop"), name, skip_cache=True)
-        self.assertTrue(api, "%s not registered" % name)
-        code, _, pid = xmlrpc.client.ServerProxy(api).getPid("/check_closed_loop")
-        self.assertEqual(code, 1)
-        return pid
+        """The pid of a running node; None while it is not registered or not answering (dead, restarting)."""
+        try:
+            api = rosnode.get_api_uri(rosgraph.Master("/check_closed_loop"), name, skip_cache=True)
+            code, _, pid = xmlrpc.client.ServerProxy(api).getPid("/check_closed_loop") if api else (0, "", None)
+        except (OSError, xmlrpc.client.Error):
+            return None
+        return pid if code == 1 else None
 
     def receiver_diag(self):
         with self.lock:
@@ -207,23 +211,35 @@ class ClosedLoopTest(unittest.TestCase):
         self.assertTrue(self.wait(lambda: any(s.msg.armed for s in self.mux_since(time.monotonic() - 0.2)), 30.0),
                         "not armed before the camera kill")
         pid = self.node_pid("/sim_camera")
+        self.assertIsNotNone(pid, "the sim camera node does not answer")
         t_kill = time.monotonic()
         os.kill(pid, signal.SIGKILL)
         self.assertTrue(self.wait(lambda: any(not s.msg.armed for s in self.mux_since(t_kill)), 5.0),
                         "the mux did not disarm after the camera died")
         st = next(s for s in self.mux_since(t_kill) if not s.msg.armed)
-        self.assertIn("/camera/stale true", st.msg.reason)
         lat = st.wall - t_kill
         record_measurement("sim_camera_kill_to_zero", latency_ms=round(lat * 1e3, 1), reason=st.msg.reason)
         self.assertLess(lat, STALE_TIMEOUT + STALE_PERIOD + 2 * CYCLE + SLACK, "zero %.3f s after the camera died" % lat)
+        # The receiver says the camera is stale within its timeout, and while it does the mux never arms.
+        self.assertTrue(self.wait(lambda: any(w >= t_kill and v for w, v in self.stale), 2.0),
+                        "camera/stale did not become true after the camera died")
+        t_stale = next(w for w, v in self.stale if w >= t_kill and v)
+        self.assertLess(t_stale - t_kill, STALE_TIMEOUT + STALE_PERIOD + SLACK, "camera/stale %.3f s after the kill"
+                        % (t_stale - t_kill))
         time.sleep(0.5)
         z = self.cmds_since(st.wall + CYCLE, st.wall + 0.5)
         self.assertTrue(z and all(s.msg.linear.x == 0.0 and s.msg.angular.z == 0.0 for s in z),
                         "cmd_vel not zero after the disarm")
         # roslaunch restarts it; the stream comes back (and the scripted operator presses again).
-        self.assertTrue(self.wait(lambda: self.node_pid("/sim_camera") != pid, 20.0, poll=0.5),
+        self.assertTrue(self.wait(lambda: self.node_pid("/sim_camera") not in (None, pid), 20.0, poll=0.5),
                         "the sim camera was not restarted")
-        t_back = time.monotonic()
+        self.assertTrue(self.wait(lambda: any(w > t_stale and not v for w, v in self.stale), 30.0),
+                        "camera/stale did not clear after the restart")
+        t_back = next(w for w, v in self.stale if w > t_stale and not v)
+        armed_stale = [s for s in self.mux_since(t_stale + CYCLE) if s.wall < t_back and s.msg.armed]
+        self.assertEqual(armed_stale, [], "the mux armed while the camera was stale")
+        moving = [s for s in self.cmds_since(t_stale + 2 * CYCLE, t_back) if s.msg.linear.x or s.msg.angular.z]
+        self.assertEqual(moving, [], "the chair was commanded while the camera was stale")
         self.assertTrue(self.wait(lambda: any(f[0] > t_back for f in self.frames), 20.0), "no frame after the restart")
         self.assertTrue(self.wait(lambda: any(s.msg.armed for s in self.mux_since(t_back)), 30.0),
                         "the mux did not arm again after the camera came back (a new press)")
