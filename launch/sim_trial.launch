@@ -48,6 +48,7 @@
   <arg name="prefix" default="$(env HOME)/uni_nav_sim_trial" doc="trial bag prefix (rosbag record -o)"/>
   <arg name="supervise" default="true" doc="end the launch once the trial is decided (false: run until Ctrl-C)"/>
   <arg name="rviz" default="false"/>
+  <arg name="rviz_config" default="$(find uni_nav)/rviz/sim.rviz"/>
   <arg name="output" default="log" doc="log | screen (the nodes' own output)"/>
   <arg name="use_policy" value="$(eval waypoints == 'policy')"/>
 
@@ -67,7 +68,7 @@
     <arg name="camera_pitch" value="$(arg camera_pitch)"/>
     <arg name="camera_yaw" value="$(arg camera_yaw)"/>
     <arg name="rviz" value="$(arg rviz)"/>
-    <arg name="rviz_config" value="$(find uni_nav)/rviz/sim.rviz"/>
+    <arg name="rviz_config" value="$(arg rviz_config)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
 

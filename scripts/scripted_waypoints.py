@@ -18,7 +18,7 @@ from geometry_msgs.msg import Pose
 from nav_msgs.msg import Odometry
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from uni_nav_params import read_params  # noqa: E402  (the scripts folder)
+from uni_nav_params import read_params, refuse_on_problems  # noqa: E402  (the scripts folder)
 
 try:
     from uni_nav.msg import Waypoints
@@ -104,11 +104,7 @@ def main():
             problems.append("~track_index must be in [0, ~count) (got %d)" % p["track_index"])
         if not p["frame"]:
             problems.append("~frame must not be empty")
-    if problems:
-        for pr in problems:
-            rospy.logfatal("%s: %s", rospy.get_name(), pr)
-        rospy.logfatal("%s: refusing to start (%d parameter problem(s))", rospy.get_name(), len(problems))
-        sys.exit(1)
+    refuse_on_problems(problems)
     ScriptedWaypoints(p)
     rospy.spin()
 

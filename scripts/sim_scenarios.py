@@ -7,7 +7,6 @@ import json
 import math
 import os
 import random
-import shutil
 import subprocess
 
 import yaml
@@ -202,7 +201,3 @@ def write_index(goals_dir, entries):
         f.write("# The prepared goals of the simulated trial scenarios (uni_sim_trials --prepare-only).\n")
         yaml.safe_dump(doc, f, sort_keys=True)
     os.replace(tmp, os.path.join(goals_dir, "prepared.yaml"))
-
-
-def remove_tree(path):
-    shutil.rmtree(path, ignore_errors=True)

@@ -20,7 +20,7 @@ from nav_msgs.msg import Odometry
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import trial_report as tr  # noqa: E402  (the scripts folder)
-from uni_nav_params import read_params  # noqa: E402
+from uni_nav_params import read_params, refuse_on_problems  # noqa: E402
 
 try:
     from uni_nav.msg import ChairEvent, MuxState
@@ -116,11 +116,7 @@ def main():
                 problems.append("~%s must be >= 0 (got %g)" % (k, p[k]))
         if p["type"] == "traverse" and not p["traverse_length"] > 0:
             problems.append("~traverse_length must be > 0 for a traverse trial")
-    if problems:
-        for pr in problems:
-            rospy.logfatal("%s: %s", rospy.get_name(), pr)
-        rospy.logfatal("%s: refusing to start (%d parameter problem(s))", rospy.get_name(), len(problems))
-        sys.exit(1)
+    refuse_on_problems(problems)
     s = Supervisor(p)
     while not rospy.is_shutdown() and not s.done.wait(0.1):
         pass

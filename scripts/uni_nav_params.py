@@ -2,6 +2,7 @@
 keys (a misspelled parameter would silently keep its default) and wrong types are problems; the node then refuses
 to start."""
 import math
+import sys
 
 import rospy
 
@@ -35,3 +36,14 @@ def read_params(defaults):
             continue
         values[key] = v
     return values, problems
+
+
+def refuse_on_problems(problems):
+    """Logs every parameter problem with rospy.logfatal and exits with status 1 if there is any (as the C++ nodes'
+    uni_nav::reportParameterProblems)."""
+    if not problems:
+        return
+    for pr in problems:
+        rospy.logfatal("%s: %s", rospy.get_name(), pr)
+    rospy.logfatal("%s: refusing to start (%d parameter problem(s))", rospy.get_name(), len(problems))
+    sys.exit(1)

@@ -83,11 +83,15 @@ cv::Mat drawWaypointOverlay(const cv::Mat& image, const OverlayInput& in, std::v
     }
   }
 
-  // Text in the band, left of the inset.
+  // Text in the band, left of the inset (a line too long for the room is drawn smaller).
   const double fs = std::max(0.35, std::min(0.6, w / 1100.0));
+  const int room = ix0 - 14;
   int y = h + 18;
   auto put = [&](const std::string& s, const cv::Scalar& c) {
-    cv::putText(canvas, s, cv::Point(8, y), cv::FONT_HERSHEY_SIMPLEX, fs, c, 1, cv::LINE_AA);
+    int base = 0;
+    const int width = cv::getTextSize(s, cv::FONT_HERSHEY_SIMPLEX, fs, 1, &base).width;
+    const double f = width > room && room > 0 ? fs * room / width : fs;
+    cv::putText(canvas, s, cv::Point(8, y), cv::FONT_HERSHEY_SIMPLEX, f, c, 1, cv::LINE_AA);
     y += static_cast<int>(26 * fs + 4);
   };
   put(in.text, cv::Scalar(255, 255, 255));
@@ -103,8 +107,8 @@ cv::Mat drawWaypointOverlay(const cv::Mat& image, const OverlayInput& in, std::v
   } else if (!in.have_pose) {
     put("no tf for the overlay: waypoints not projected (see the inset)", cv::Scalar(0, 200, 255));
   } else {
-    std::snprintf(buf, sizeof(buf), "%zu waypoints: %d in view, %d below it, %d behind the camera", pts.size(),
-                  in_frame, in_band, behind);
+    std::snprintf(buf, sizeof(buf), "%zu waypoints: %d in view, %d below it, %d behind the camera (inset: all)",
+                  pts.size(), in_frame, in_band, behind);
     put(buf, cv::Scalar(200, 200, 200));
   }
   std::snprintf(buf, sizeof(buf), "inset: top-down, rings 1 m");

@@ -11,7 +11,6 @@
   4. the trial report: the recording is stopped (rosnode kill of rosbag record) and uni_trial_report reads the bag:
      a measured trial and the Table VI layout.
 """
-import math
 import os
 import signal
 import subprocess
@@ -56,8 +55,8 @@ class ClosedLoopTest(unittest.TestCase):
         rospy.Subscriber("camera/image_raw/compressed", CompressedImage,
                          lambda m: cls.add(cls.frames, (time.monotonic(), m.header.stamp.to_sec())), queue_size=50)
         rospy.Subscriber("odom", Odometry, lambda m: cls.add(cls.odom, m), queue_size=100)
-        rospy.Subscriber("policy/overlay", Image, cls.on_overlay, queue_size=5)
-        rospy.Subscriber("waypoints", Waypoints, cls.on_waypoints, queue_size=20)
+        rospy.Subscriber("policy/overlay", Image, lambda m: cls.keep(cls.overlays, m, 40), queue_size=5)
+        rospy.Subscriber("waypoints", Waypoints, lambda m: cls.keep(cls.waypoints, m, 80), queue_size=20)
         rospy.Subscriber("camera/camera_info", CameraInfo, cls.on_info, queue_size=5)
         rospy.Subscriber("sim_chair/event", ChairEvent, lambda m: cls.add(cls.events, m), queue_size=5)
         rospy.Subscriber("sim_chair/street_markers", MarkerArray, cls.on_street, queue_size=1)
@@ -72,18 +71,12 @@ class ClosedLoopTest(unittest.TestCase):
             store.append(x)
 
     @classmethod
-    def on_overlay(cls, m):
+    def keep(cls, store, m, n):
+        """The newest n messages by header stamp (overlays and waypoints of a step share its capture stamp)."""
         with cls.lock:
-            cls.overlays[m.header.stamp.to_nsec()] = m
-            if len(cls.overlays) > 40:
-                del cls.overlays[min(cls.overlays)]
-
-    @classmethod
-    def on_waypoints(cls, m):
-        with cls.lock:
-            cls.waypoints[m.header.stamp.to_nsec()] = m
-            if len(cls.waypoints) > 80:
-                del cls.waypoints[min(cls.waypoints)]
+            store[m.header.stamp.to_nsec()] = m
+            if len(store) > n:
+                del store[min(store)]
 
     @classmethod
     def on_info(cls, m):
@@ -203,6 +196,14 @@ class ClosedLoopTest(unittest.TestCase):
         for ns in ("sidewalk", "curb", "ramp", "stairs", "crosswalk"):
             self.assertIn(ns, kinds, "street markers without %s" % ns)
         record_measurement("sim_camera_stream", fps=round(rate, 2), frames=len(recent))
+
+        # Every topic the rviz config shows is published.
+        with open(self.rviz_config) as f:
+            cfg = yaml.safe_load(f)
+        shown = [d[k] for d in cfg["Visualization Manager"]["Displays"] for k in ("Topic", "Image Topic", "Marker Topic")
+                 if k in d and d.get("Enabled", True)]
+        published = {t for t, _ in rosgraph.Master("/check_closed_loop").getPublishedTopics("")}
+        self.assertEqual([t for t in shown if t not in published], [], "rviz/sim.rviz shows topics nobody publishes")
 
         # 2. the overlay
         self.check_overlay()
