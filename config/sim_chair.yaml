@@ -19,3 +19,11 @@ cmd_timeout: 0.5           # s without cmd_vel after which the chair decelerates
 linear_dead_band: 0.0      # m/s; |cmd_vel linear.x| below it is taken as zero (0: none), in [0, max_linear_speed)
 angular_dead_band: 0.0     # rad/s; |cmd_vel angular.z| below it is taken as zero (0: none), in [0, max_angular_speed)
 max_step: 0.01             # s, longest integration step (each output period is subdivided), > 0
+# The synthetic street (docs/closed-loop-simulation.md); without it (street_seed -1) the ground is flat, nothing stops
+# the chair, and odom's z, roll and pitch stay 0:
+street_seed: -1            # the street to drive on (uni_synth --seed, >= 0; its world frame is odom_frame); -1: none
+street_length: 500.0       # m of street laid out along x from the origin (as sim_camera_node's ~street_length)
+max_step_height: 0.04      # m: a wheel whose contact height changes more than this within one step went over an edge
+                           # (an uncut curb: 0.12-0.15 m; a curb cut's slope changes it by < 1 mm per step), > 0
+street_markers: true       # publish the street as rviz markers on ~street_markers (latched)
+street_markers_radius: 80.0  # m (in x) around initial_x, (0, 260]

@@ -18,7 +18,7 @@
   <arg name="start_y" default="0.0"/>
   <arg name="start_yaw" default="0.0" doc="rad"/>
   <arg name="topomap_dir" default="$(optenv UNI_NAV_SCENARIOS)/curb_cut/topomap" doc="goal: a topological map"/>
-  <arg name="goal_image" default="" doc="goal: an image (set topomap_dir:='')"/>
+  <arg name="goal_image" default="" doc="goal: an image (given, it replaces topomap_dir)"/>
   <arg name="trial_type" default="traverse" doc="stop | traverse (how the supervisor decides the trial)"/>
   <arg name="time_limit" default="60.0" doc="s from the trial start"/>
   <arg name="feature_distance" default="0.0" doc="stop trials: m from the start to the feature (0: none)"/>
@@ -55,7 +55,7 @@
   <include file="$(find uni_nav)/launch/wheelchair.launch">
     <arg name="model_file" value="$(arg model_file)"/>
     <arg name="use_policy" value="$(arg use_policy)"/>
-    <arg name="topomap_dir" value="$(arg topomap_dir)"/>
+    <arg name="topomap_dir" value="$(eval '' if arg('goal_image') else arg('topomap_dir'))"/>
     <arg name="goal_image" value="$(arg goal_image)"/>
     <arg name="key_file" value="$(arg key_file)"/>
     <arg name="bind_address" value="127.0.0.1"/>

@@ -36,6 +36,17 @@ CASES = [
     ("scripted_joystick.py", ["_retry_after:=-1.0"], "~retry_after must be >= 0"),
     ("chain_viz.py", ["_rate:=0.0"], "~rate must be > 0"),
     ("chain_viz.py", ["_frame_id:=map"], "unknown parameter ~frame_id"),
+    ("sim_chair_node", ["_street_seed:=-3"], "~street_seed"),
+    ("sim_chair_node", ["_street_seed:=1", "_max_step_height:=0.0"], "~max_step_height"),
+    ("sim_camera_node", [], "~key_file is required"),
+    ("sim_camera_node", ["_key_file:=/nonexistent.key"], "~key_file"),
+    ("sim_camera_node", ["_key_file:=/nonexistent.key", "_rate:=0.0"], "~rate"),
+    ("sim_camera_node", ["_key_file:=/nonexistent.key", "_render_scale:=2.0"], "render scale"),
+    ("sim_camera_node", ["_seed:=-1", "_key_file:=/nonexistent.key"], "~seed"),
+    ("scripted_waypoints.py", ["_track_index:=7"], "~track_index"),
+    ("scripted_waypoints.py", ["_sped:=0.3"], "unknown parameter ~sped"),
+    ("sim_trial_supervisor.py", ["_type:=walk"], "~type must be stop, traverse or empty"),
+    ("sim_trial_supervisor.py", ["_type:=traverse"], "~traverse_length must be > 0"),
 ]
 
 

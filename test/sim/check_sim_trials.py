@@ -15,6 +15,7 @@ import subprocess
 import sys
 
 import rosbag
+import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TOOL = os.path.join(HERE, "..", "..", "scripts", "uni_sim_trials")
@@ -59,6 +60,15 @@ def main():
     check(r.returncode == 2 and "traverse_length" in r.stderr,
           "a stop scenario with traverse_length is refused (2, naming the key): %d %s" % (r.returncode,
                                                                                        r.stderr.strip()))
+
+    # A goal image replaces the default topological map (policy_node refuses both at once).
+    for args, image, topomap in ((["goal_image:=/g.png"], "/g.png", ""), ([], "", "curb_cut/topomap")):
+        r = subprocess.run(["roslaunch", "--dump-params", "uni_nav", "sim_trial.launch"] + args, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, universal_newlines=True, timeout=60)
+        params = yaml.safe_load(r.stdout) if r.returncode == 0 else {}
+        got_image, got_map = params.get("/policy/goal_image"), params.get("/policy/topomap_dir") or ""
+        check(got_image == image and (got_map.endswith(topomap) if topomap else got_map == ""),
+              "sim_trial.launch %s: policy goal_image %r, topomap_dir %r" % (args, got_image, got_map))
 
     trials, text = run(os.path.join(work, "curb"), "--scenario", "uncut_curb", "--time-limit", "25",
                        "--scripted", "stops=speed:0.3,stop_after:1.2", "--scripted", "drives=speed:0.3")
