@@ -82,7 +82,8 @@ ChainLatencyStats ChainLatencyTracker::stats() const {
       l.push_back(s.loop());
     }
   }
-  return {percentiles(r), percentiles(p), percentiles(c), percentiles(m), percentiles(t), percentiles(ch), percentiles(l)};
+  return {percentiles(r), percentiles(p), percentiles(c), percentiles(m),
+          percentiles(t), percentiles(ch), percentiles(l)};
 }
 
 }  // namespace uni_nav

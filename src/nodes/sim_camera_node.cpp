@@ -1,7 +1,7 @@
 // sim_camera_node: the phone on the simulated chair. Renders the synthetic street (uni_synth's scene and renderer,
-// uni_nav/synth/view.h) from the camera's pose in the world (tf ~world_frame -> ~camera_frame: sim_chair_node's odometry
-// and the camera mount), at ~rate, and streams the JPEGs over the authenticated phone protocol with a simulated phone
-// clock (uni_nav/phone/sim_phone.h), so phone_receiver_node's path is the real one. See README.md, "ROS API".
+// uni_nav/synth/view.h) from the camera's pose in the world (tf ~world_frame -> ~camera_frame: sim_chair_node's
+// odometry and the camera mount), at ~rate, and streams the JPEGs over the authenticated phone protocol with a
+// simulated phone clock (uni_nav/phone/sim_phone.h), so phone_receiver_node's path is the real one. README, "ROS API".
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
 #include <tf2_ros/buffer.h>

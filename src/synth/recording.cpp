@@ -416,7 +416,8 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   json cam;
   cam["rgb"] = intrinsicsJson(K);
   cam["rgb_rendered_at"] = json::array({Kr.width, Kr.height});
-  cam["rgb_upscaling"] = (Kr.width != o.width || Kr.height != o.height) ? "bilinear (cv::resize INTER_LINEAR)" : "none";
+  cam["rgb_upscaling"] =
+      (Kr.width != o.width || Kr.height != o.height) ? "bilinear (cv::resize INTER_LINEAR)" : "none";
   cam["depth"] = intrinsicsJson(Kd);
   cam["depth_geometry"] = "same optical centre and orientation as RGB; the 256x192 depth covers the 4:3 sensor "
                           "whose 16:9 centre crop the RGB image is";

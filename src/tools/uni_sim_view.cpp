@@ -159,7 +159,8 @@ int main(int argc, char** argv) {
     const double period = 0.1;  // a frame every 0.1 s of the drive (10 Hz) at 1 m/s
     for (int k = 0; k < static_cast<int>(bench); ++k) {
       const double d = k * period;
-      const Eigen::Isometry3d pose = cameraAt(base[0] + d * std::cos(base[2]), base[1] + d * std::sin(base[2]), base[2]);
+      const Eigen::Isometry3d pose =
+          cameraAt(base[0] + d * std::cos(base[2]), base[1] + d * std::sin(base[2]), base[2]);
       const int64_t c0 = nowNs(CLOCK_PROCESS_CPUTIME_ID), t0 = nowNs(CLOCK_MONOTONIC);
       view.render(pose, &bgr);
       const int64_t t1 = nowNs(CLOCK_MONOTONIC);

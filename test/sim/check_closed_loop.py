@@ -200,8 +200,8 @@ class ClosedLoopTest(unittest.TestCase):
         # Every topic the rviz config shows is published.
         with open(self.rviz_config) as f:
             cfg = yaml.safe_load(f)
-        shown = [d[k] for d in cfg["Visualization Manager"]["Displays"] for k in ("Topic", "Image Topic", "Marker Topic")
-                 if k in d and d.get("Enabled", True)]
+        shown = [d[k] for d in cfg["Visualization Manager"]["Displays"]
+                 for k in ("Topic", "Image Topic", "Marker Topic") if k in d and d.get("Enabled", True)]
         published = {t for t, _ in rosgraph.Master("/check_closed_loop").getPublishedTopics("")}
         self.assertEqual([t for t in shown if t not in published], [], "rviz/sim.rviz shows topics nobody publishes")
 
@@ -220,7 +220,8 @@ class ClosedLoopTest(unittest.TestCase):
         st = next(s for s in self.mux_since(t_kill) if not s.msg.armed)
         lat = st.wall - t_kill
         record_measurement("sim_camera_kill_to_zero", latency_ms=round(lat * 1e3, 1), reason=st.msg.reason)
-        self.assertLess(lat, STALE_TIMEOUT + STALE_PERIOD + 2 * CYCLE + SLACK, "zero %.3f s after the camera died" % lat)
+        self.assertLess(lat, STALE_TIMEOUT + STALE_PERIOD + 2 * CYCLE + SLACK,
+                        "zero %.3f s after the camera died" % lat)
         # The receiver says the camera is stale within its timeout, and while it does the mux never arms.
         self.assertTrue(self.wait(lambda: any(w >= t_kill and v for w, v in self.stale), 2.0),
                         "camera/stale did not become true after the camera died")

@@ -53,8 +53,8 @@ def main():
     check(r.returncode == 64, "--trials 0 is a usage error (64, got %d)" % r.returncode)
     bad = os.path.join(work, "bad.yaml")
     with open(bad, "w") as f:
-        f.write("name: x\ntype: stop\nstreet_seed: 1\nstart: {x: 0, y: 0, yaw: 0}\ngoal: {image: {x: 1, y: 0, yaw: 0}}\n"
-                "time_limit: 10\ntraverse_length: 3\n")
+        f.write("name: x\ntype: stop\nstreet_seed: 1\nstart: {x: 0, y: 0, yaw: 0}\n"
+                "goal: {image: {x: 1, y: 0, yaw: 0}}\ntime_limit: 10\ntraverse_length: 3\n")
     r = subprocess.run([sys.executable, TOOL, "--scenario", bad, "--prepare-only", "--goals-dir", work],
                        stderr=subprocess.PIPE, universal_newlines=True)
     check(r.returncode == 2 and "traverse_length" in r.stderr,

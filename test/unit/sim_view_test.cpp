@@ -167,7 +167,8 @@ TEST(StreetView, DrivingAtAFacadeShortensItsDepth) {
     cv::Mat depth, incidence;
     const Intrinsics& K = view.intrinsics();
     renderDepth(frame, T, K, &depth, &incidence, &caster);
-    return static_cast<double>(depth.at<float>(static_cast<int>(std::lround(K.cy)), static_cast<int>(std::lround(K.cx))));
+    const int row = static_cast<int>(std::lround(K.cy)), col = static_cast<int>(std::lround(K.cx));
+    return static_cast<double>(depth.at<float>(row, col));
   };
   const double d0 = centreDepth(sim.state());
   EXPECT_NEAR(d0, 2.5 - (-1.0 + 0.45), 0.01);
