@@ -229,6 +229,8 @@ if(UNI_NAV_SAMPLE_RECORDING)
   add_dependencies(sample_topomap sample_recording)
   install(DIRECTORY ${UNI_NAV_SAMPLE_TOPOMAP} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/recordings)
 endif()
+# Closed-loop simulation: the street as terrain, sim_camera_node, scenarios (docs/closed-loop-simulation.md).
+include(cmake/sim.cmake)
 
 install(TARGETS uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros uni_nav_policy_core
         uni_nav_policy

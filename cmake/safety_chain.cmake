@@ -19,6 +19,7 @@ add_library(uni_nav_core
   ${UNI_NAV_SAFETY_ROOT}/src/core/joystick_device.cpp
   ${UNI_NAV_SAFETY_ROOT}/src/core/command_summary.cpp
   ${UNI_NAV_SAFETY_ROOT}/src/core/chair_simulator.cpp
+  ${UNI_NAV_SAFETY_ROOT}/src/core/terrain.cpp
   ${UNI_NAV_SAFETY_ROOT}/src/core/chain_latency.cpp
   ${UNI_NAV_SAFETY_ROOT}/src/core/percentile.cpp
   ${UNI_NAV_SAFETY_ROOT}/src/core/stop_inputs.cpp
@@ -43,6 +44,11 @@ uni_nav_node(deadman_mux_node)
 uni_nav_node(waypoint_controller_node)
 uni_nav_node(chair_monitor_node)
 uni_nav_node(sim_chair_node)
+# Its ~street_seed ground: the synthetic street (src/nodes/sim_street.cpp, on uni_nav_synth: cmake/sim.cmake) in the
+# laptop build; none in the chair-side build.
+if(UNI_NAV_CHAIR_SIDE)
+  target_sources(sim_chair_node PRIVATE ${UNI_NAV_SAFETY_ROOT}/src/nodes/sim_street_none.cpp)
+endif()
 set(UNI_NAV_SAFETY_NODES joystick_node deadman_mux_node waypoint_controller_node chair_monitor_node sim_chair_node)
 
 install(TARGETS uni_nav_core uni_nav_ros_base

@@ -149,6 +149,14 @@ struct SimChairNodeOptions {
   std::string base_frame = "base_link";
   bool publish_tf = true;
   double initial_x = 0.0, initial_y = 0.0, initial_yaw = 0.0;  ///< m, m, rad: start pose in odom_frame
+  /// The synthetic street as the ground (docs/closed-loop-simulation.md).
+  struct Street {
+    int seed = -1;                 ///< uni_synth --seed of the street, >= 0; -1: none (flat ground, no events)
+    double length = 500.0;         ///< m of street laid out along x (as sim_camera_node's ~street_length)
+    double max_step_height = 0.04; ///< m, TraversabilityOptions::max_step_height
+    bool markers = true;           ///< publish the street as rviz markers on ~street_markers (latched)
+    double markers_radius = 80.0;  ///< m (in x) of street published as markers around the start, (0, 260]
+  } street;
 
   template <class V>
   void visitParams(V&& v) {
@@ -170,6 +178,11 @@ struct SimChairNodeOptions {
     v("linear_dead_band", chair.linear_dead_band);
     v("angular_dead_band", chair.angular_dead_band);
     v("max_step", chair.max_step);
+    v("street_seed", street.seed);
+    v("street_length", street.length);
+    v("max_step_height", street.max_step_height);
+    v("street_markers", street.markers);
+    v("street_markers_radius", street.markers_radius);
   }
   std::vector<std::string> validate() const;
 };
@@ -255,6 +268,49 @@ struct ReceiverOptions {
     v("reconnect_max", reconnect_max);
     v("jpeg_quality", jpeg_quality);
   }
+  std::vector<std::string> validate() const;
+};
+
+/// sim_camera_node: config/sim_camera.yaml. The view fields are uni_nav::synth::ViewOptions' (the node checks them
+/// with ViewOptions::validate() as well); the key file is read by the node.
+struct SimCameraNodeOptions {
+  int seed = 1;                  ///< the synthetic street (uni_synth --seed), >= 0; sim_chair_node's ~street_seed
+  double street_length = 500.0;  ///< m of street laid out along x from the origin
+  int width = 640, height = 360; ///< px
+  double render_scale = 0.5;     ///< ray cast at this fraction of the size, resized bilinearly, (0, 1]
+  int jpeg_quality = 85;         ///< [1, 100]
+  double rate = 10.0;            ///< Hz, (0, 60]
+  std::string world_frame = "odom", camera_frame = "camera_optical";
+  double pose_timeout = 1.0;     ///< s, > 0
+  std::string host = "127.0.0.1";
+  int port = 5600;
+  std::string key_file;          ///< required
+  std::string client_id = "sim_camera";
+  double clock_offset = 1000.0;  ///< s, the simulated phone clock - this machine's monotonic clock
+  double jitter_ms = 0.0;        ///< >= 0
+  bool intrinsics = true;
+
+  template <class V>
+  void visitParams(V&& v) {
+    v("seed", seed);
+    v("street_length", street_length);
+    v("width", width);
+    v("height", height);
+    v("render_scale", render_scale);
+    v("jpeg_quality", jpeg_quality);
+    v("rate", rate);
+    v("world_frame", world_frame);
+    v("camera_frame", camera_frame);
+    v("pose_timeout", pose_timeout);
+    v("host", host);
+    v("port", port);
+    v("key_file", key_file);
+    v("client_id", client_id);
+    v("clock_offset", clock_offset);
+    v("jitter_ms", jitter_ms);
+    v("intrinsics", intrinsics);
+  }
+  /// The node's own checks (not the key file's contents, not ViewOptions::validate()).
   std::vector<std::string> validate() const;
 };
 

@@ -101,6 +101,13 @@ std::vector<std::string> SimChairNodeOptions::validate() const {
   if (!std::isfinite(initial_x) || !std::isfinite(initial_y) || !std::isfinite(initial_yaw))
     p.push_back("~initial_x, ~initial_y, ~initial_yaw must be finite");
   append(p, chair.validate());
+  if (street.seed < -1) p.push_back("~street_seed must be >= 0 (a street) or -1 (none)");
+  if (!(street.length > 0.0) || !std::isfinite(street.length) || street.length > 1e5)
+    p.push_back("~street_length must be in (0, 100000] m");
+  if (!(street.max_step_height > 0.0) || !std::isfinite(street.max_step_height))
+    p.push_back("~max_step_height must be a finite number > 0");
+  if (!(street.markers_radius > 0.0) || !std::isfinite(street.markers_radius) || street.markers_radius > 260.0)
+    p.push_back("~street_markers_radius must be in (0, 260] m");
   return p;
 }
 
@@ -142,6 +149,19 @@ std::vector<std::string> ReceiverOptions::validate() const {
     p.push_back(
         "~key_file must name the pre-shared key (e.g. `openssl rand -hex 32 > phone.key`): frames are "
         "accepted only from a phone that holds it");
+  return p;
+}
+
+std::vector<std::string> SimCameraNodeOptions::validate() const {
+  std::vector<std::string> p;
+  if (seed < 0) p.push_back("~seed must be >= 0");
+  if (!(rate > 0.0 && rate <= 60.0)) p.push_back("~rate must be in (0, 60] Hz");
+  if (world_frame.empty() || camera_frame.empty()) p.push_back("~world_frame and ~camera_frame are needed");
+  if (port < 1 || port > 65535) p.push_back("~port must be in [1, 65535]");
+  if (!std::isfinite(clock_offset)) p.push_back("~clock_offset must be finite");
+  if (!(jitter_ms >= 0.0) || !std::isfinite(jitter_ms)) p.push_back("~jitter_ms must be >= 0");
+  if (!(pose_timeout > 0.0)) p.push_back("~pose_timeout must be > 0");
+  if (key_file.empty()) p.push_back("~key_file is required (the receiver's pre-shared key)");
   return p;
 }
 

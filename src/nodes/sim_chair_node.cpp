@@ -1,25 +1,55 @@
 // sim_chair_node: ROS adapter of uni_nav::ChairSimulator, a kinematic wheelchair that integrates cmd_vel and publishes
-// odometry and tf. See README.md, "ROS API".
+// odometry and tf. With ~street_seed it drives on the synthetic street (uni_nav::synth::StreetTerrain): the base
+// follows the surface, a wheel over an uncut curb, onto a staircase or into an obstacle stops the chair (~event), and
+// the street is published as rviz markers (~street_markers). See README.md, "ROS API".
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <geometry_msgs/Twist.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
+#include <tf2/LinearMath/Quaternion.h>
 #include <tf2_ros/transform_broadcaster.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include <cmath>
+#include <memory>
+#include <string>
+#include <utility>
 
+#include "uni_nav/ChairEvent.h"
 #include "uni_nav/chair_simulator.h"
+#include "uni_nav/node_options.h"
 #include "uni_nav/ros/params.h"
+#include "sim_street.h"
 
 namespace uni_nav {
 
+using StreetParams = SimChairNodeOptions::Street;
+
 class SimChairNode {
  public:
-  SimChairNode(ros::NodeHandle& nh, const ChairSimulatorOptions& options, double rate, const std::string& odom_frame,
-               const std::string& base_frame, bool publish_tf, double x, double y, double yaw)
-      : sim_(options, x, y, yaw), odom_frame_(odom_frame), base_frame_(base_frame), publish_tf_(publish_tf) {
+  SimChairNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const ChairSimulatorOptions& options, double rate,
+               const std::string& odom_frame, const std::string& base_frame, bool publish_tf, double x, double y,
+               double yaw, const StreetParams& street, std::unique_ptr<SimStreet> sim_street)
+      : sim_(options, x, y, yaw), street_(std::move(sim_street)), odom_frame_(odom_frame), base_frame_(base_frame), publish_tf_(publish_tf) {
     odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 10);
+    event_pub_ = pnh.advertise<ChairEvent>("event", 1, true);
+    if (street_) {
+      TraversabilityOptions t;
+      t.max_step_height = street.max_step_height;
+      sim_.setTerrain(&street_->terrain(), t);
+      if (!sim_.event()) {  // "no event (yet)": tells listeners that the chair drives on a street
+        ChairEvent none;
+        none.header.stamp = ros::Time::now();
+        none.header.frame_id = odom_frame_;
+        none.detail = "driving on the synthetic street of seed " + std::to_string(street.seed) + ": no event";
+        event_pub_.publish(none);
+      }
+      if (street.markers) {
+        markers_pub_ = pnh.advertise<visualization_msgs::MarkerArray>("street_markers", 1, true);
+        markers_pub_.publish(street_->markers(x, street.markers_radius, odom_frame_, ros::Time::now()));
+      }
+    }
     sub_ = nh.subscribe("cmd_vel", 10, &SimChairNode::onCommand, this, ros::TransportHints().tcpNoDelay());
     updater_.setHardwareID("simulated chair");
     updater_.add("simulated chair", this, &SimChairNode::diagnose);
@@ -30,6 +60,9 @@ class SimChairNode {
              rate, odom_frame_.c_str(), base_frame_.c_str(), publish_tf_ ? " (tf)" : " (no tf)",
              options.max_linear_speed, options.max_reverse_speed, options.max_angular_speed, options.max_linear_accel,
              options.max_linear_decel, options.cmd_timeout, options.linear_dead_band, options.angular_dead_band);
+    if (street_)
+      ROS_INFO("sim_chair: on the synthetic street of seed %d (curb %.3f m, max step %.3f m) at (%.2f, %.2f, %.2f rad)",
+               street.seed, street_->curbHeight(), street.max_step_height, x, y, yaw);
   }
 
  private:
@@ -49,23 +82,28 @@ class SimChairNode {
       was_commanded_ = s.commanded;
       ROS_INFO("sim_chair: %s", s.reason.c_str());
     }
+    if (sim_.event() && !event_published_) publishEvent(*sim_.event());
 
-    const double qz = std::sin(0.5 * s.yaw), qw = std::cos(0.5 * s.yaw);
+    tf2::Quaternion q;
+    q.setRPY(s.roll, s.pitch, s.yaw);
     nav_msgs::Odometry odom;
     odom.header.stamp = now;
     odom.header.frame_id = odom_frame_;
     odom.child_frame_id = base_frame_;
     odom.pose.pose.position.x = s.x;
     odom.pose.pose.position.y = s.y;
-    odom.pose.pose.orientation.z = qz;
-    odom.pose.pose.orientation.w = qw;
+    odom.pose.pose.position.z = s.z;
+    odom.pose.pose.orientation.x = q.x();
+    odom.pose.pose.orientation.y = q.y();
+    odom.pose.pose.orientation.z = q.z();
+    odom.pose.pose.orientation.w = q.w();
     odom.twist.twist.linear.x = s.linear;
     odom.twist.twist.angular.z = s.angular;
-    // Exact kinematics: tiny variances for the planar axes, the others "unknown" (large), as planar odometry does.
+    // The simulation is exact on every axis (z, roll and pitch are 0 on flat ground, or follow the terrain): small
+    // variances everywhere. (Large "unknown" variances on z / roll / pitch made rviz draw a 1000 m ellipsoid.)
     for (int i = 0; i < 6; ++i) {
-      const double var = (i == 0 || i == 1 || i == 5) ? 1e-6 : 1e6;
-      odom.pose.covariance[i * 7] = var;
-      odom.twist.covariance[i * 7] = var;
+      odom.pose.covariance[i * 7] = 1e-6;
+      odom.twist.covariance[i * 7] = 1e-6;
     }
     odom_pub_.publish(odom);
 
@@ -76,19 +114,41 @@ class SimChairNode {
       tf.child_frame_id = base_frame_;
       tf.transform.translation.x = s.x;
       tf.transform.translation.y = s.y;
-      tf.transform.rotation.z = qz;
-      tf.transform.rotation.w = qw;
+      tf.transform.translation.z = s.z;
+      tf.transform.rotation = odom.pose.pose.orientation;
       tf_broadcaster_.sendTransform(tf);
     }
     ++cycles_;
     updater_.update();
   }
 
+  void publishEvent(const TerrainEvent& e) {
+    event_published_ = true;
+    ChairEvent msg;
+    msg.header.stamp = ros::Time(e.t);
+    msg.header.frame_id = odom_frame_;
+    msg.kind = e.kind;
+    msg.contact = e.contact;
+    msg.position.x = e.x;
+    msg.position.y = e.y;
+    msg.position.z = street_ ? street_->terrain().at(e.x, e.y).z : 0.0;
+    msg.step_height = e.step_height;
+    msg.chair.x = e.chair_x;
+    msg.chair.y = e.chair_y;
+    msg.chair.theta = e.chair_yaw;
+    msg.detail = e.detail;
+    event_pub_.publish(msg);
+    ROS_ERROR("sim_chair: TERRAIN EVENT (%s): %s; the chair stops here", e.kind.c_str(), e.detail.c_str());
+  }
+
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
     using diagnostic_msgs::DiagnosticStatus;
     const ChairState& s = sim_.state();
     const bool fault = sim_.clock_jumps() > 0 || sim_.rejected_commands() > 0;
-    stat.summary(fault ? DiagnosticStatus::WARN : DiagnosticStatus::OK, s.reason);
+    if (sim_.event())
+      stat.summary(DiagnosticStatus::ERROR, s.reason);
+    else
+      stat.summary(fault ? DiagnosticStatus::WARN : DiagnosticStatus::OK, s.reason);
     stat.add("commanded", s.commanded);
     stat.addf("x (m)", "%.3f", s.x);
     stat.addf("y (m)", "%.3f", s.y);
@@ -102,13 +162,21 @@ class SimChairNode {
     stat.add("non-finite commands", sim_.rejected_commands());
     stat.add("clock jumps backwards", sim_.clock_jumps());
     stat.add("cycles", cycles_);
+    stat.add("terrain", street_ ? "synthetic street" : "flat (no street)");
+    if (street_) {
+      stat.addf("z (m)", "%.3f", s.z);
+      stat.addf("pitch (rad)", "%.3f", s.pitch);
+      stat.addf("roll (rad)", "%.3f", s.roll);
+      stat.add("terrain event", sim_.event() ? sim_.event()->detail : "none");
+    }
   }
 
   ChairSimulator sim_;
+  std::unique_ptr<SimStreet> street_;
   std::string odom_frame_, base_frame_;
   bool publish_tf_;
-  bool was_commanded_ = false;
-  ros::Publisher odom_pub_;
+  bool was_commanded_ = false, event_published_ = false;
+  ros::Publisher odom_pub_, event_pub_, markers_pub_;
   ros::Subscriber sub_;
   ros::Timer timer_;
   ros::Time last_tf_stamp_;
@@ -122,42 +190,27 @@ class SimChairNode {
 int main(int argc, char** argv) {
   ros::init(argc, argv, "sim_chair");
   ros::NodeHandle nh, pnh("~");
-  uni_nav::ChairSimulatorOptions o;
-  double rate = 50.0, x = 0.0, y = 0.0, yaw = 0.0;
-  std::string odom_frame = "odom", base_frame = "base_link";
-  bool publish_tf = true;
+  uni_nav::SimChairNodeOptions o;
   uni_nav::ParamReader params(pnh);
-  params.get("rate", rate);
-  params.get("odom_frame", odom_frame);
-  params.get("base_frame", base_frame);
-  params.get("publish_tf", publish_tf);
-  params.get("initial_x", x);
-  params.get("initial_y", y);
-  params.get("initial_yaw", yaw);
-  params.get("max_linear_speed", o.max_linear_speed);
-  params.get("max_reverse_speed", o.max_reverse_speed);
-  params.get("max_angular_speed", o.max_angular_speed);
-  params.get("max_linear_accel", o.max_linear_accel);
-  params.get("max_linear_decel", o.max_linear_decel);
-  params.get("max_angular_accel", o.max_angular_accel);
-  params.get("max_angular_decel", o.max_angular_decel);
-  params.get("cmd_timeout", o.cmd_timeout);
-  params.get("linear_dead_band", o.linear_dead_band);
-  params.get("angular_dead_band", o.angular_dead_band);
-  params.get("max_step", o.max_step);
+  params.read(o);
   params.allow("diagnostic_period");
   auto problems = params.problems();
-  if (!(rate > 0.0) || !std::isfinite(rate)) problems.push_back("~rate must be a finite number > 0");
-  if (odom_frame.empty()) problems.push_back("~odom_frame must not be empty");
-  if (base_frame.empty()) problems.push_back("~base_frame must not be empty");
-  if (odom_frame == base_frame) problems.push_back("~odom_frame and ~base_frame must differ");
-  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(yaw))
-    problems.push_back("~initial_x, ~initial_y, ~initial_yaw must be finite");
   const auto invalid = o.validate();
   problems.insert(problems.end(), invalid.begin(), invalid.end());
+  uni_nav::TraversabilityOptions t;
+  t.max_step_height = o.street.max_step_height;
+  const auto invalid_t = t.validate();
+  problems.insert(problems.end(), invalid_t.begin(), invalid_t.end());
+  std::unique_ptr<uni_nav::SimStreet> street;
+  if (o.street.seed >= 0 && invalid.empty()) {
+    std::string why;
+    street = uni_nav::SimStreet::create(o.street.seed, o.street.length, &why);
+    if (!street) problems.push_back("~street_seed: " + why);
+  }
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
 
-  uni_nav::SimChairNode node(nh, o, rate, odom_frame, base_frame, publish_tf, x, y, yaw);
+  uni_nav::SimChairNode node(nh, pnh, o.chair, o.rate, o.odom_frame, o.base_frame, o.publish_tf, o.initial_x,
+                             o.initial_y, o.initial_yaw, o.street, std::move(street));
   ros::spin();
   return 0;
 }

@@ -143,6 +143,7 @@ const std::map<std::string, std::function<std::vector<std::string>(const YAML::N
       {"waypoint_controller.yaml", checker<WaypointControllerNodeOptions>()},
       {"sim_chair.yaml", checker<SimChairNodeOptions>()},
       {"phone_receiver.yaml", checker<ReceiverOptions>()},
+      {"sim_camera.yaml", checker<SimCameraNodeOptions>()},
 #ifdef UNI_NAV_CONFIG_TEST_POLICY
       {"policy.yaml", checker<PolicyNodeOptions>()},
 #else
