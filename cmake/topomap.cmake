@@ -32,7 +32,7 @@ if(CATKIN_ENABLE_TESTING)
   # FrameSource (bags written by the test with librosbag; the sample recording) and makeTopomap on such bags.
   foreach(t frame_source topomap_maker)
     catkin_add_gtest(${t}_test ${UNI_NAV_TOPOMAP_ROOT}/test/unit/${t}_test.cpp)
-    target_link_libraries(${t}_test uni_nav_topomap_maker gtest_main)
+    target_link_libraries(${t}_test uni_nav_topomap_maker yaml-cpp gtest_main)
     if(UNI_NAV_SAMPLE_RECORDING)
       add_dependencies(${t}_test sample_recording)
       set_tests_properties(_ctest_uni_nav_gtest_${t}_test PROPERTIES ENVIRONMENT "UNI_NAV_SAMPLE_RECORDING=${UNI_NAV_SAMPLE}")

@@ -42,10 +42,6 @@ waypoints.
 Exit status: 0 done, 1 no prediction at all or an output not written, 2 input error, 64 usage.
 )";
 
-  std::cerr << "uni_predict: " << what << "\n";
-  std::exit(status);
-}
-
 /// The command line (cli::Args: exit 0 after --help, 64 on a usage error) -> PredictOptions, validated.
 uni_nav::PredictOptions parse(int argc, char** argv, bool* quiet) {
   uni_nav::PredictOptions a;
@@ -75,8 +71,6 @@ uni_nav::PredictOptions parse(int argc, char** argv, bool* quiet) {
   a.seed = static_cast<long>(seed);
   const auto problems = a.validate();
   if (!problems.empty()) std::exit(args.usage(problems.front()));
-  return a;
-}
   return a;
 }
 
