@@ -223,6 +223,7 @@ include(cmake/topomap.cmake)
 include(cmake/trial_report.cmake)
 include(cmake/privacy.cmake)
 include(cmake/training_data.cmake)  # mcap_to_bag, training bags, uni_export, uni_dataset_report
+include(cmake/corpus.cmake)  # uni_corpus: a corpus through the tools, resumable, -j or Slurm
 # The demo's topological map: a node every 2 m of the sample recording (23 nodes, 320x180), made at build time.
 # UNI_NAV_SAMPLE_TOPOMAP (catkin env hook) names it.
 if(UNI_NAV_SAMPLE_RECORDING)

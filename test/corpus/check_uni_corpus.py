@@ -1,0 +1,332 @@
+#!/usr/bin/env python3
+"""uni_corpus end to end (issue 16) on three short uni_synth recordings (320x180, 10 fps), with the real tools:
+uni_mcap validate, the ground-truth trajectory (uni_synth's exact REC.tum; uni_recover is issue 11), uni_anonymize,
+mcap_to_bag --trajectory, uni_dataset_report, uni_audit, and at the corpus level uni_export and uni_dataset_report.
+
+1. a full run (YAML manifest with outings, operators, cities, rigs, split hints; -j 2): every recording done, every
+   step's outputs where the docs say, the dataset holds the three outings with the test-hinted one held out;
+2. a second run does nothing: every step skipped, no output file touched, the corpus steps skipped; a changed step
+   option re-runs exactly that step and the ones after it that read it;
+3. a run killed with SIGKILL (the whole process group, tools included) while a recording is in flight, restarted:
+   it completes, the recordings finished before the kill are not redone, and every output equals the clean run's
+   (byte for byte; JSON with wall-clock fields removed);
+4. one recording made unreadable: reported failed with the reason (validate: unreadable), the others complete, the
+   dataset and report cover the finished part; in an existing tree too;
+5. uni_recover missing ("uni_recover not found"), bad manifests, usage errors, the CSV manifest, a folder, status,
+   the Slurm --dry-run script.
+Usage: check_uni_corpus.py UNI_CORPUS UNI_SYNTH WORK_DIR"""
+import csv
+import hashlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import yaml
+
+corpus_tool, synth, work = (os.path.abspath(a) for a in sys.argv[1:4])
+# Run with this interpreter (Debian's python3), not whatever "python3" PATH finds first.
+UC = [sys.executable, corpus_tool]
+failures = []
+# Keep the tests light: no plots in the per-recording reports, small anonymizer work.
+LIGHT = ["--report-args=--no-plots", "--corpus-report-args=--no-plots"]
+STEPS = "validate,recover,anonymize,export,report,audit"
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+        print("FAIL:", what)
+    return cond
+
+
+def run(args, expect=0, timeout=600, **kw):
+    p = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=timeout, **kw)
+    check(p.returncode == expect, "%s: exit %d (expected %d)\n%s\n%s" % (" ".join(map(str, args)), p.returncode,
+                                                                          expect, p.stdout[-3000:], p.stderr[-3000:]))
+    return p
+
+
+def corpus(out, manifest, *extra, expect=0, jobs=2):
+    return run(UC + ["run", manifest, "--out", out, "-j", str(jobs), "--trajectory-source", "ground-truth",
+                     "--steps", STEPS] + LIGHT + list(extra), expect=expect)
+
+
+def summary(out):
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+def status(out, name):
+    with open(os.path.join(out, "recordings", name, "status.json")) as f:
+        return json.load(f)
+
+
+# Files that say how a run went rather than what it made (times, pids, logs, locks).
+BOOKKEEPING = ("status.json", "summary.json", "summary.md", "corpus.json", "corpus_status.json")
+
+
+def output_files(out):
+    """{relative path: (size, mtime_ns)} of the outputs under OUT (bookkeeping and logs left out)."""
+    files = {}
+    for root, dirs, names in os.walk(out):
+        rel_root = os.path.relpath(root, out)
+        parts = rel_root.split(os.sep)
+        if "logs" in parts or "slurm" in parts:
+            continue
+        for n in names:
+            if n in BOOKKEEPING or n.endswith(".lock"):
+                continue
+            p = os.path.join(root, n)
+            st = os.stat(p)
+            files[os.path.normpath(os.path.join(rel_root, n))] = (st.st_size, st.st_mtime_ns)
+    return files
+
+
+# JSON fields that hold wall-clock times of a tool's own run (uni_export: created_unix; uni_anonymize's report:
+# seconds, detect_seconds, reencode_seconds, frames_per_second); everything else must be equal.
+TIME_KEYS = {"created_unix", "seconds", "detect_seconds", "reencode_seconds", "frames_per_second"}
+
+
+def strip_times(v):
+    if isinstance(v, dict):
+        return {k: strip_times(x) for k, x in v.items() if k not in TIME_KEYS}
+    if isinstance(v, list):
+        return [strip_times(x) for x in v]
+    return v
+
+
+def content(path):
+    with open(path, "rb") as f:
+        data = f.read()
+    if path.endswith(".json"):
+        try:
+            return json.dumps(strip_times(json.loads(data)), sort_keys=True)
+        except ValueError:
+            pass
+    return hashlib.sha256(data).hexdigest()
+
+
+def compare_trees(a, b, what):
+    fa, fb = output_files(a), output_files(b)
+    check(sorted(fa) == sorted(fb), "%s: the same files (only in one: %s)" % (what, sorted(set(fa) ^ set(fb))))
+    differ = [f for f in sorted(set(fa) & set(fb)) if content(os.path.join(a, f)) != content(os.path.join(b, f))]
+    check(not differ, "%s: identical outputs (differ: %s)" % (what, differ))
+    return len(fa)
+
+
+if os.path.isdir(work):
+    shutil.rmtree(work)
+os.makedirs(work)
+os.chdir(work)
+
+# --- Recordings and manifests ---------------------------------------------------------------------------------------
+os.makedirs("rec")
+for seed in (1, 2, 3):
+    run([synth, "--out", "rec/r%d.mcap" % seed, "--seed", seed, "--duration", 6, "--width", 320, "--height", 180,
+         "--fps", 10, "--quiet"])
+entries = [{"path": "rec/r1.mcap", "outing": "o1", "operator": "ann", "city": "zurich", "rig": "A",
+            "split": "train"},
+           {"path": "rec/r2.mcap", "outing": "o2", "operator": "ben", "city": "bern", "rig": "B", "split": "train"},
+           {"path": "rec/r3.mcap", "outing": "o3", "operator": "ann", "city": "bern", "rig": "A", "split": "test"}]
+with open("corpus.yaml", "w") as f:
+    yaml.safe_dump({"recordings": entries}, f)
+NAMES = ["r1", "r2", "r3"]
+
+# --- 1. A full run --------------------------------------------------------------------------------------------------
+t0 = time.monotonic()
+p = corpus("out", "corpus.yaml")
+print("full run: %.1f s" % (time.monotonic() - t0))
+s = summary("out")
+check(s["finished"] == 3 and s["failed"] == 0 and s["this_run"]["done"] == 3,
+      "full run: 3 done: %s" % json.dumps(s["this_run"]))
+for n in NAMES:
+    st = status("out", n)
+    check(st["state"] == "done", "%s done: %s" % (n, st.get("reason")))
+    check(sorted(st["steps"]) == sorted(STEPS.split(",")), "%s: every step recorded: %s" % (n, sorted(st["steps"])))
+    for step in STEPS.split(","):
+        check(os.path.isdir(os.path.join("out/recordings", n, step)), "%s/%s folder" % (n, step))
+        check(not os.path.exists(os.path.join("out/recordings", n, step + ".partial")), "%s/%s: no .partial" % (n, step))
+    R = os.path.join("out/recordings", n)
+    check(open(os.path.join(R, "validate/validate.txt")).read().find(": ok (") >= 0, "%s: validate says ok" % n)
+    check(json.load(open(os.path.join(R, "validate/info.json")))["duration_s"] > 5, "%s: info.json" % n)
+    check(open(os.path.join(R, "recover", n + ".tum")).read() == open("rec/%s.tum" % n).read(),
+          "%s: the ground truth is the trajectory" % n)
+    check(os.path.getsize(os.path.join(R, "anonymize", n + ".mcap")) > 100000, "%s: anonymized recording" % n)
+    rep = json.load(open(os.path.join(R, "anonymize", n + ".anonymize.json")))
+    check(rep.get("rgb_frames", 0) >= 55, "%s: anonymizer saw the frames: %s" % (n, rep.get("rgb_frames")))
+    outing = "o" + n[1]
+    check(os.path.isfile(os.path.join(R, "export", outing + "_seg0.bag")), "%s: training bag %s_seg0.bag" % (n, outing))
+    bags = json.load(open(os.path.join(R, "export", outing + ".training_bags.json")))
+    check(bags.get("recording", "").endswith("anonymize/%s.mcap" % n),
+          "%s: bags cut from the anonymized recording: %s" % (n, bags.get("recording")))
+    check(os.path.isfile(os.path.join(R, "report/report/report.json")), "%s: report" % n)
+    check(os.path.isfile(os.path.join(R, "audit", n + ".audit.json")), "%s: audit" % n)
+    check(st["recorded_s"] and 5 < st["recorded_s"] < 7, "%s: recorded seconds %s" % (n, st.get("recorded_s")))
+meta = json.load(open("out/dataset/uni/uni_export.json"))
+check(sorted({t["outing"] for t in meta["trajectories"]}) == ["o1", "o2", "o3"], "dataset: three outings")
+check(meta["splits"]["test_outings"] == ["o3"] and meta["splits"]["train_outings"] == ["o1", "o2"],
+      "dataset: the test-hinted outing held out: %s" % meta["splits"])
+test_names = open("out/dataset/data_splits/uni/test/traj_names.txt").read().split()
+check(test_names and all(t.startswith("o3_") for t in test_names), "dataset: test split %s" % test_names)
+report = json.load(open("out/report/report.json"))
+check(os.path.isfile("out/report/report.md") and "o3" in open("out/report/report.md").read(), "corpus report")
+check(s["corpus_steps"]["dataset"]["result"] == "done" and s["corpus_steps"]["corpus_report"]["result"] == "done",
+      "corpus steps done: %s" % s["corpus_steps"])
+md = open("out/summary.md").read()
+check("| r3 | o3 | ann | bern | A | test | done | done |" in md, "summary.md row of r3")
+check("## By city" in md and "| bern | 2 | 2 |" in md, "summary.md groups by city")
+for step in STEPS.split(","):
+    check(s["steps"][step]["ran"] == 3 and s["steps"][step]["recorded_h_per_wall_h"], "step %s: 3 ran, throughput"
+          % step)
+check(s["overhead"]["recordings"] == 3 and 0 <= s["overhead"]["overhead_s"] < s["overhead"]["wall_s"],
+      "overhead measured: %s" % s["overhead"])
+check("3 finished, 0 failed" in p.stdout, "run prints the result: " + p.stdout)
+
+# --- 2. A second run does nothing ------------------------------------------------------------------------------------
+before = output_files("out")
+t0 = time.monotonic()
+p = corpus("out", "corpus.yaml")
+print("second run: %.1f s" % (time.monotonic() - t0))
+s = summary("out")
+check(s["this_run"]["skipped"] == 3 and s["this_run"]["done"] == 0, "second run: 3 skipped: %s" % s["this_run"])
+check(all(v["ran"] == 0 for v in s["steps"].values()), "second run: no step ran: %s" % s["steps"])
+check(all(v["result"] == "skipped" for v in s["corpus_steps"].values()), "second run: corpus steps skipped")
+check(output_files("out") == before, "second run: no output file written (sizes and mtimes unchanged)")
+
+# A changed option of one step re-runs that step and what reads it, nothing else.
+p = corpus("out", "corpus.yaml", "--audit-args=--min-height 0.3")
+s = summary("out")
+check(s["steps"]["audit"]["ran"] == 3 and all(s["steps"][x]["ran"] == 0 for x in STEPS.split(",") if x != "audit"),
+      "changed audit options: only audit re-ran: %s" % {k: v["ran"] for k, v in s["steps"].items()})
+check(s["corpus_steps"]["dataset"]["result"] == "skipped", "changed audit options: dataset unchanged")
+shutil.copy("rec/r2.mcap", "r2_saved.mcap")  # for part 4
+
+# --- 3. Killed mid-way and restarted ----------------------------------------------------------------------------------
+os.rename("out", "out_ref")
+killed_during = None
+proc = subprocess.Popen(UC + ["run", "corpus.yaml", "--out", "out", "-j", "1", "--trajectory-source", "ground-truth",
+                              "--steps", STEPS, "--audit-args=--min-height 0.3"] + LIGHT,
+                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+deadline = time.monotonic() + 300
+while time.monotonic() < deadline and proc.poll() is None:
+    try:
+        first_done = json.load(open("out/recordings/r1/status.json"))["state"] == "done"
+    except (OSError, ValueError, KeyError):
+        first_done = False
+    if first_done:
+        partial = [d for n in ("r2", "r3") for d in
+                   (os.listdir(os.path.join("out/recordings", n)) if os.path.isdir(os.path.join("out/recordings", n))
+                    else []) if d.endswith(".partial")]
+        if partial:
+            killed_during = partial
+            os.killpg(proc.pid, signal.SIGKILL)
+            break
+    time.sleep(0.02)
+proc.wait()
+check(killed_during is not None, "killed while a step was in flight (proc exit %s)" % proc.returncode)
+print("killed during %s" % killed_during)
+check(not os.path.exists("out/summary.json"), "the killed run wrote no summary")
+p = run(UC + ["run", "corpus.yaml", "--out", "out", "-j", "1", "--trajectory-source", "ground-truth", "--steps",
+              STEPS, "--audit-args=--min-height 0.3"] + LIGHT)
+s = summary("out")
+check(s["finished"] == 3, "restart: 3 finished: %s" % s["this_run"])
+check(status("out", "r1")["last_run"]["result"] == "skipped", "restart: r1 (done before the kill) not redone")
+check(not any(d.endswith((".partial", ".old")) for n in NAMES for d in os.listdir(os.path.join("out/recordings", n))),
+      "restart: no half-written step folder left")
+n_files = compare_trees("out_ref", "out", "killed + restarted vs clean run")
+print("compared %d output files" % n_files)
+# The comparison can fail: a changed output is seen.
+shutil.rmtree("out")
+shutil.copytree("out_ref", "out_mod")
+with open("out_mod/recordings/r2/recover/r2.tum", "a") as f:
+    f.write("# changed\n")
+probe = list(failures)
+compare_trees("out_ref", "out_mod", "(self-check: a changed file is seen)")
+check(len(failures) == len(probe) + 1, "the tree comparison sees a changed file")
+if len(failures) == len(probe) + 1:
+    failures.pop(-2)  # the expected difference
+shutil.rmtree("out_mod")
+os.rename("out_ref", "out")
+
+# --- 4. One recording unreadable --------------------------------------------------------------------------------------
+with open("rec/r2.mcap", "r+b") as f:  # the magic, the header and every chunk: random bytes (same size)
+    size = os.path.getsize("rec/r2.mcap")
+    f.write(os.urandom(size))
+p = corpus("fresh", "corpus.yaml", expect=1)
+s = summary("fresh")
+r2 = status("fresh", "r2")
+check(r2["state"] == "failed" and r2["reason"].startswith("validate: uni_mcap validate: unreadable"),
+      "unreadable r2 failed with the reason: %s" % r2.get("reason"))
+check(status("fresh", "r1")["state"] == "done" and status("fresh", "r3")["state"] == "done",
+      "the others complete")
+check(s["finished"] == 2 and s["failed"] == 1 and s["this_run"]["failed"] == 1, "summary: 2 done, 1 failed")
+check("failed: r2: validate" in p.stdout, "the run names the failure: " + p.stdout)
+meta = json.load(open("fresh/dataset/uni/uni_export.json"))
+check(sorted({t["outing"] for t in meta["trajectories"]}) == ["o1", "o3"], "dataset over the finished part")
+check("| r2 | o2 | ben | bern | B | train | failed | failed |" in open("fresh/summary.md").read(), "summary.md: r2 failed")
+# In the existing tree: r2 fails now, r1 and r3 are skipped, the dataset is rebuilt without o2.
+p = corpus("out", "corpus.yaml", "--audit-args=--min-height 0.3", expect=1)
+s = summary("out")
+check(s["this_run"] == {"done": 0, "skipped": 2, "failed": 1, "not_run": 0, "busy": 0},
+      "existing tree, r2 unreadable: %s" % s["this_run"])
+meta = json.load(open("out/dataset/uni/uni_export.json"))
+check(sorted({t["outing"] for t in meta["trajectories"]}) == ["o1", "o3"], "existing tree: dataset without o2")
+# Not retried while unchanged (bad input); retried once the file is back.
+p = corpus("out", "corpus.yaml", "--audit-args=--min-height 0.3", expect=1)
+check("not retried" in status("out", "r2")["reason"], "bad input not retried: " + status("out", "r2")["reason"])
+shutil.copy("r2_saved.mcap", "rec/r2.mcap")
+p = corpus("out", "corpus.yaml", "--audit-args=--min-height 0.3")
+check(summary("out")["finished"] == 3, "r2 restored: 3 finished")
+
+# --- 5. Errors, other inputs, status, dry run -------------------------------------------------------------------------
+p = run(UC + ["run", "corpus.yaml", "--out", "norecover", "--tool", "uni_recover=/nonexistent/uni_recover"], expect=1)
+check("uni_recover not found" in p.stderr and "--trajectory-source ground-truth" in p.stderr,
+      "uni_recover missing: clear message: " + p.stderr)
+check(not os.path.exists("norecover"), "uni_recover missing: nothing written")
+p = run(UC + ["run", "corpus.yaml", "--out", "x", "--steps", "export"], expect=64)
+check("export needs recover" in p.stderr, "export without recover refused: " + p.stderr)
+p = run(UC + ["run", "corpus.yaml", "--out", "x", "--steps", "validate,bogus", "-j", "0"], expect=64)
+check("bogus" in p.stderr and "-j" in p.stderr, "every problem listed: " + p.stderr)
+with open("bad.yaml", "w") as f:
+    yaml.safe_dump([{"path": "rec/r1.mcap", "outing": "o1", "split": "test"},
+                    {"path": "rec/r1.mcap", "outing": "o1", "split": "train", "colour": "red"}], f)
+p = run(UC + ["run", "bad.yaml", "--out", "x"], expect=2)
+check("name 'r1' is also entry 1" in p.stderr and "both train and test" in p.stderr and "colour" in p.stderr,
+      "bad manifest: every problem: " + p.stderr)
+check(not os.path.exists("x"), "bad manifest: nothing written")
+with open("corpus.csv", "w", newline="") as f:
+    w = csv.DictWriter(f, fieldnames=["path", "outing", "operator", "city", "rig", "split"])
+    w.writeheader()
+    for e in entries[:2]:
+        w.writerow(e)
+p = run(UC + ["run", "corpus.csv", "--out", "csvout", "--trajectory-source", "ground-truth", "--steps",
+              "validate,recover,export", "--corpus-steps", "dataset"])
+s = summary("csvout")
+check(s["finished"] == 2 and s["recordings_detail"][1]["operator"] == "ben", "CSV manifest: 2 done")
+p = run(UC + ["run", "rec", "--out", "folderout", "--trajectory-source", "ground-truth", "--steps", "validate",
+              "--corpus-steps", "none"])
+check(summary("folderout")["finished"] == 3, "a folder: 3 recordings")
+p = run(UC + ["status", "out"])
+check("3 finished" in p.stdout, "status: " + p.stdout)
+p = run(UC + ["run", "corpus.yaml", "--out", "dry", "--trajectory-source", "ground-truth", "--slurm", "--dry-run",
+              "--slurm-partition", "cpu", "--slurm-cpus-per-task", "4", "--slurm-mem", "16G", "--slurm-time",
+              "08:00:00", "--slurm-max-running", "2", "--slurm-option=--qos=long", "--slurm-setup",
+              "source /opt/uni_nav/setup.bash"])
+for line in ("#SBATCH --array=0-2%2", "#SBATCH --cpus-per-task=4", "#SBATCH --mem=16G", "#SBATCH --time=08:00:00",
+             "#SBATCH --partition=cpu", "#SBATCH --qos=long", "source /opt/uni_nav/setup.bash",
+             "task %s --tasks" % os.path.abspath("dry"), "--dependency=afterany:", "collect %s" % os.path.abspath("dry")):
+    check(line in p.stdout, "dry run prints %r" % line)
+check(not os.path.exists("dry/slurm"), "dry run submits and writes no job")
+p = run(UC + ["--help"])
+check("sbatch" in p.stdout or "Slurm" in p.stdout, "--help")
+p = run(UC + ["run", "--help"])
+check("--slurm-mem" in p.stdout and "--trajectory-source" in p.stdout, "run --help")
+
+if failures:
+    print("%d check(s) failed" % len(failures))
+    sys.exit(1)
+print("all checks passed")
