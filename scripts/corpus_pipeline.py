@@ -13,6 +13,7 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 import shlex
 import shutil
 import signal
@@ -42,9 +43,9 @@ TOOLS = {"validate": ("uni_mcap",), "recover": ("uni_recover",), "anonymize": ("
 TRAJECTORY_SOURCES = ("recover", "ground-truth")
 MANIFEST_FIELDS = ("path", "name", "outing", "operator", "city", "rig", "split")
 SPLITS = ("", "train", "test")
-# Files up to this size are always hashed whole; bigger ones by --fingerprint (quick: size, mtime, head and tail).
-SMALL_FILE = 4 << 20
+# Quick fingerprints read the first and last MiB; files up to twice that are hashed whole.
 HEAD_TAIL = 1 << 20
+SMALL_FILE = 2 * HEAD_TAIL
 # Tool exit status 2 / 64 (bad input, usage): the step is not retried while its key is unchanged (--retry-failed).
 DETERMINISTIC_RC = (2, 64)
 
@@ -102,7 +103,7 @@ def sha256_json(obj):
 # --- Fingerprints -------------------------------------------------------------------------------------------------
 
 def fingerprint(path, mode="quick", cache=None):
-    """What a step's key knows about an input file. Small files (<= 4 MiB): size + SHA-256 of the content. Bigger:
+    """What a step's key knows about an input file. Small files (<= 2 MiB): size + SHA-256 of the content. Bigger:
     mode 'quick' = size + mtime_ns + SHA-256 of the first and last MiB (a multi-GB recording costs two reads of 1 MiB;
     touching or copying it without -p changes the key); mode 'full' = size + SHA-256 of the content, computed once
     per (path, size, mtime_ns, inode) and kept in `cache` (a dict stored in the recording's status file)."""
@@ -132,28 +133,39 @@ def fingerprint(path, mode="quick", cache=None):
     return {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "head_tail_sha256": h.hexdigest()}
 
 
+_TOOL_IDS = {}
+
+
 def tool_identity(path):
     """A tool's part of a key: SHA-256 of the executable (for a catkin devel-space relay, of the script it runs), so
-    that a rebuilt or updated tool re-runs its steps."""
+    that a rebuilt or updated tool re-runs its steps. Cached per (path, size, mtime) within a process."""
     real = os.path.realpath(path)
+    st = os.stat(real)
+    ident = (real, st.st_size, st.st_mtime_ns)
+    if ident not in _TOOL_IDS:
+        _TOOL_IDS[ident] = _tool_hash(real)
+    return _TOOL_IDS[ident]
+
+
+def _tool_hash(real):
     h = hashlib.sha256()
     with open(real, "rb") as f:
         data = f.read()
     h.update(data)
+    script, text = real, data
     target = relay_target(data)
     if target and os.path.isfile(target):
-        with open(target, "rb") as f:
-            h.update(f.read())
-        # A Python tool's own module beside it (uni_export and uni_dataset_report share training_data.py).
-        side = os.path.join(os.path.dirname(os.path.realpath(target)), "training_data.py")
-        if os.path.isfile(side):
-            with open(side, "rb") as f:
-                h.update(f.read())
-    elif data.startswith(b"#!") and b"python" in data.split(b"\n", 1)[0]:
-        side = os.path.join(os.path.dirname(real), "training_data.py")
-        if os.path.isfile(side):
-            with open(side, "rb") as f:
-                h.update(f.read())
+        script = os.path.realpath(target)
+        with open(script, "rb") as f:
+            text = f.read()
+        h.update(text)
+    if text.startswith(b"#!") and b"python" in text.split(b"\n", 1)[0]:
+        # A Python tool's own modules beside it (uni_export and uni_dataset_report import training_data.py).
+        for mod in sorted(set(re.findall(rb"^(?:import|from) +([A-Za-z_][A-Za-z0-9_]*)", text, re.M))):
+            side = os.path.join(os.path.dirname(script), mod.decode() + ".py")
+            if os.path.isfile(side):
+                with open(side, "rb") as f:
+                    h.update(f.read())
     return h.hexdigest()
 
 
@@ -458,6 +470,17 @@ def arg_files(args):
     return out
 
 
+def reads(step, options):
+    """The earlier steps whose outputs `step` reads (their keys are part of its key; if one re-ran, it re-runs)."""
+    if step == "export":
+        return ("recover", "anonymize") if options.export_source() == "anonymized" else ("recover",)
+    if step == "report":
+        return ("recover",)
+    if step == "audit" and "recover" in options.steps:
+        return ("recover",)
+    return ()
+
+
 def plan_recording(rec, cfg, status):
     """-> list of (step, key) for the requested steps, in order. Keys are computed from inputs and options only, so
     a plan is known before anything runs (the Slurm submitter uses it to leave up-to-date recordings out)."""
@@ -484,14 +507,10 @@ def plan_recording(rec, cfg, status):
         if step == "validate":
             k["accept_damaged"] = options.accept_damaged
         if step == "export":
-            k["outing"] = rec["outing"]
             k["from"] = options.export_source()
-            if k["from"] == "anonymized":
-                k["anonymize"] = keys["anonymize"]
-        if step in ("export", "report") or (step == "audit" and "recover" in keys):
-            k["recover"] = keys["recover"]
-        if step == "report":
+        if step in ("export", "report"):
             k["outing"] = rec["outing"]
+        k["reads"] = {d: keys[d] for d in reads(step, options)}
         k["tools"] = {t: tool_identity(tools[t]) for t in tool_names}
         keys[step] = sha256_json(k)
         plan.append((step, keys[step]))
@@ -549,16 +568,18 @@ class Runner:
         self.children = set()
         self.stopping = False
 
-    def run(self, argv, logf, stdout_path=None):
+    def run(self, argv, logf, stdout_path=None, cwd=None):
         t0 = time.monotonic()
-        logf.write("$ %s\n" % " ".join(shlex.quote(a) for a in argv))
+        logf.write("$ %s%s\n" % ("cd %s && " % shlex.quote(cwd) if cwd else "",
+                                 " ".join(shlex.quote(a) for a in argv)))
         logf.flush()
         out = open(stdout_path, "w") if stdout_path else logf
         try:
             with self.lock:
                 if self.stopping:
                     raise KeyboardInterrupt
-                p = subprocess.Popen(tool_argv(argv), stdout=out, stderr=logf, stdin=subprocess.DEVNULL)
+                p = subprocess.Popen(tool_argv(argv), stdout=out, stderr=logf, stdin=subprocess.DEVNULL,
+                                     cwd=cwd)
                 self.children.add(p)
             try:
                 _pid, st, ru = os.wait4(p.pid, 0)
@@ -614,10 +635,12 @@ def run_step_commands(step, rec, cfg, work, final_dirs, runner, logf, log_path):
     results = []
 
     def run(argv, ok=(0,), stdout_path=None, what=None):
-        r = runner.run(argv, logf, stdout_path)
+        # In the step's folder, outputs named relative to it: what the tools write into their reports stays true
+        # after <step>.partial is renamed.
+        r = runner.run(argv, logf, stdout_path and os.path.join(work, stdout_path), cwd=work)
         results.append(r)
         if r["rc"] not in ok:
-            detail = last_lines(stdout_path or log_path) if stdout_path else last_lines(log_path)
+            detail = last_lines(os.path.join(work, stdout_path)) if stdout_path else last_lines(log_path)
             if r["rc"] < 0:
                 raise StepFailed("%s killed by signal %d" % (what or os.path.basename(argv[0]), -r["rc"]), r["rc"])
             raise StepFailed("%s exit %d: %s" % (what or os.path.basename(argv[0]), r["rc"], detail), r["rc"])
@@ -626,17 +649,16 @@ def run_step_commands(step, rec, cfg, work, final_dirs, runner, logf, log_path):
     if not os.path.isfile(path):
         raise StepFailed("%s: no such file" % path, 2)
     if step == "validate":
+        r = run([tools["uni_mcap"], "validate", path] + extra, ok=(0, 1, 2), stdout_path="validate.txt")
         out = os.path.join(work, "validate.txt")
-        r = run([tools["uni_mcap"], "validate", path] + extra, ok=(0, 1, 2), stdout_path=out)
         if r["rc"] == 2:
             raise StepFailed("uni_mcap validate: unreadable: %s" % last_lines(out), 2)
         if r["rc"] == 1 and not options.accept_damaged:
             raise StepFailed("uni_mcap validate: damaged (--accept-damaged to go on): %s" % last_lines(out), 2)
-        run([tools["uni_mcap"], "info", path, "--json"], stdout_path=os.path.join(work, "info.json"),
-            what="uni_mcap info")
+        run([tools["uni_mcap"], "info", path, "--json"], stdout_path="info.json", what="uni_mcap info")
     elif step == "recover":
         if options.trajectory_source == "recover":
-            run([tools["uni_recover"], path, "--backend", options.backend, "--out", os.path.join(work, name)] + extra)
+            run([tools["uni_recover"], path, "--backend", options.backend, "--out", name] + extra)
             report = read_json(os.path.join(work, name + ".report.json"))
             if report is None:
                 raise StepFailed("uni_recover wrote no readable %s.report.json" % name)
@@ -652,22 +674,22 @@ def run_step_commands(step, rec, cfg, work, final_dirs, runner, logf, log_path):
             logf.write("# ground truth: copy %s\n" % gt)
             shutil.copyfile(gt, os.path.join(work, name + ".tum"))
     elif step == "anonymize":
-        run([tools["uni_anonymize"], path, os.path.join(work, name + ".mcap"), "--report",
-             os.path.join(work, name + ".anonymize.json"), "--preview", work] + extra)
+        run([tools["uni_anonymize"], path, name + ".mcap", "--report", name + ".anonymize.json", "--preview", "."]
+            + extra)
     elif step == "export":
         src = path
         if options.export_source() == "anonymized":
             src = os.path.join(final_dirs["anonymize"], name + ".mcap")
-        run([tools["mcap_to_bag"], src, work, "--trajectory", trajectory_ref(final_dirs["recover"], name),
+        run([tools["mcap_to_bag"], src, ".", "--trajectory", trajectory_ref(final_dirs["recover"], name),
              "--outing", rec["outing"]] + extra)
     elif step == "report":
         manifest = os.path.join(work, "inputs.txt")
         with open(manifest, "w") as f:
             f.write("%s=%s outing=%s\n" % (path, trajectory_ref(final_dirs["recover"], name), rec["outing"]))
-        run([tools["uni_dataset_report"], manifest, "--out", os.path.join(work, "report"), "--name", name,
+        run([tools["uni_dataset_report"], "inputs.txt", "--out", "report", "--name", name,
              "--uni-mcap", tools["uni_mcap"]] + extra)
     elif step == "audit":
-        argv = [tools["uni_audit"], path, "--out", os.path.join(work, name)]
+        argv = [tools["uni_audit"], path, "--out", name]
         if "recover" in final_dirs:
             argv += ["--trajectory", trajectory_ref(final_dirs["recover"], name)]
         run(argv + extra + ["--quiet"])
@@ -716,15 +738,13 @@ def load_status(tree, rec):
 
 
 def recorded_seconds(tree, name):
+    """The recording's duration: uni_mcap info's (validate step), else uni_dataset_report's (report step)."""
     info = read_json(os.path.join(tree.step_dir(name, "validate"), "info.json"))
     if info and info.get("duration_s"):
         return float(info["duration_s"])
     rep = read_json(os.path.join(tree.step_dir(name, "report"), "report", "report.json"))
-    if rep:
-        for key in ("hours_recorded", "recorded_hours"):
-            v = (rep.get("corpus") or rep).get(key) if isinstance(rep.get("corpus", rep), dict) else None
-            if v:
-                return float(v) * 3600.0
+    if rep and (rep.get("totals") or {}).get("recorded_s"):
+        return float(rep["totals"]["recorded_s"])
     return None
 
 
@@ -769,14 +789,14 @@ def _process_locked(tree, cfg, rec, runner, run_id, t0):
         return dict(status["last_run"], name=name)
     final_dirs = {}
     status.update({"state": "running", "reason": "", "host": socket.gethostname(), "pid": os.getpid(),
-                   "updated_unix": time.time()})
+                   "updated_unix": time.time(), "slurm": slurm_ids()})
     # Steps no longer requested are forgotten (their folders stay until a run needs the name again).
     status["steps"] = {s: v for s, v in status["steps"].items() if s in dict(plan)}
     write_json(tree.status(name), status)
     for step, key in plan:
         folder = tree.step_dir(name, step)
         entry = status["steps"].get(step)
-        if step_up_to_date(entry, key, folder):
+        if step_up_to_date(entry, key, folder) and not set(reads(step, options)) & set(ran):
             skipped.append(step)
             final_dirs[step] = folder
             continue
@@ -835,6 +855,15 @@ def _process_locked(tree, cfg, rec, runner, run_id, t0):
                           "steps_skipped": skipped, "wall_s": time.monotonic() - t0, "tool_wall_s": tool_wall}
     write_json(tree.status(name), status)
     return dict(status["last_run"], name=name)
+
+
+def slurm_ids():
+    """The Slurm job / array task this process runs in (None outside Slurm)."""
+    env = os.environ
+    if "SLURM_JOB_ID" not in env:
+        return None
+    return {"job": env["SLURM_JOB_ID"], "array_job": env.get("SLURM_ARRAY_JOB_ID"),
+            "array_task": env.get("SLURM_ARRAY_TASK_ID"), "node": env.get("SLURMD_NODENAME")}
 
 
 def recording_up_to_date(tree, cfg, rec):
@@ -945,8 +974,8 @@ def collect(tree, cfg, runner=None, run_id=None, wall_s=None):
 def make_summary(tree, cfg, corpus, run_id, wall_s):
     options = Options.from_json(cfg["options"])
     rows = []
-    per_step = {s: {"ran": 0, "skipped": 0, "failed": 0, "wall_s": 0.0, "cpu_s": 0.0, "recorded_s": 0.0}
-                for s in options.steps}
+    per_step = {s: {"ran": 0, "skipped": 0, "failed": 0, "wall_s": 0.0, "tool_wall_s": 0.0, "cpu_s": 0.0,
+                    "recorded_s": 0.0} for s in options.steps}
     counts = {"done": 0, "skipped": 0, "failed": 0, "not_run": 0, "busy": 0}
     groups = {}
     overhead = {"recordings": 0, "wall_s": 0.0, "tool_wall_s": 0.0}
@@ -970,7 +999,8 @@ def make_summary(tree, cfg, corpus, run_id, wall_s):
                 if s in last.get("steps_ran", []):
                     ps = per_step[s]
                     ps["failed" if e.get("state") == "failed" else "ran"] += 1
-                    ps["wall_s"] += e.get("tool_wall_s") or 0.0
+                    ps["wall_s"] += e.get("wall_s") or 0.0
+                    ps["tool_wall_s"] += e.get("tool_wall_s") or 0.0
                     ps["cpu_s"] += e.get("cpu_s") or 0.0
                     ps["recorded_s"] += recorded or 0.0
                 elif s in last.get("steps_skipped", []):
@@ -992,7 +1022,10 @@ def make_summary(tree, cfg, corpus, run_id, wall_s):
     overhead["overhead_s"] = overhead["wall_s"] - overhead["tool_wall_s"]
     overhead["overhead_share"] = overhead["overhead_s"] / overhead["wall_s"] if overhead["wall_s"] > 0 else None
     done_states = sum(1 for r in rows if r["state"] == "done")
+    sl = slurm_ids()
     return {"format": "uni_corpus summary 1", "out": tree.out, "run_id": run_id, "options": options.to_json(),
+            "collected_by": ("slurm job %s on %s" % (sl["job"], sl["node"])) if sl else
+            "%s pid %d" % (socket.gethostname(), os.getpid()),
             "recordings": len(rows), "finished": done_states,
             "failed": sum(1 for r in rows if r["state"] == "failed"), "this_run": counts,
             "wall_s": wall_s, "recorded_h_finished": sum((r["recorded_s"] or 0.0) for r in rows
@@ -1022,7 +1055,7 @@ def summary_markdown(s):
                         r["split"] or "-", r["state"], r["result"], _fmt(r["recorded_s"]),
                         r["reason"].replace("|", "/") or ""))
     lines += ["", "## Steps (this run)", "",
-              "| step | ran | skipped | failed | tool wall s | CPU s | recorded h per wall h |", "|---|---|---|---|---|---|---|"]
+              "| step | ran | skipped | failed | wall s | CPU s | recorded h per wall h |", "|---|---|---|---|---|---|---|"]
     for step, ps in s["steps"].items():
         lines.append("| %s | %d | %d | %d | %.1f | %.1f | %s |" % (step, ps["ran"], ps["skipped"], ps["failed"],
                                                                    ps["wall_s"], ps["cpu_s"],

@@ -37,6 +37,7 @@ PACKAGES=(
   ros-robot-state-publisher  # the robot model's tf (wheelchair.launch, demo.launch)
   python3-matplotlib         # uni_trial_report's PNG plots
   opencv-data                # uni_anonymize's fallback detectors (Haar cascades in /usr/share/opencv4)
+  python3-yaml               # uni_corpus' manifests (also pulled in by rospy)
 )
 # rviz (wheelchair.launch / demo.launch / inspect_recording.launch rviz:=true) pulls in Qt and OGRE: on request only.
 if [ "$with_rviz" = 1 ]; then PACKAGES+=(rviz); fi
@@ -48,6 +49,7 @@ if [ "$build_tests" = 1 ]; then
   PACKAGES+=(zstd)  # the recording round-trip test decompresses chunks itself
   PACKAGES+=(liburdfdom-tools)  # check_urdf, for the robot model test
   PACKAGES+=(python3-skimage)  # a real photograph with a face (skimage/data/astronaut.png) for the anonymizer tests
+  PACKAGES+=(slurm-wlm munge)  # uni_corpus_slurm: a real single-node Slurm (slurmctld, slurmd, munged) on localhost
 fi
 
 missing=()
