@@ -640,7 +640,7 @@ def run_step_commands(step, rec, cfg, work, final_dirs, runner, logf, log_path):
         r = runner.run(argv, logf, stdout_path and os.path.join(work, stdout_path), cwd=work)
         results.append(r)
         if r["rc"] not in ok:
-            detail = last_lines(os.path.join(work, stdout_path)) if stdout_path else last_lines(log_path)
+            detail = (stdout_path and last_lines(os.path.join(work, stdout_path))) or last_lines(log_path)
             if r["rc"] < 0:
                 raise StepFailed("%s killed by signal %d" % (what or os.path.basename(argv[0]), -r["rc"]), r["rc"])
             raise StepFailed("%s exit %d: %s" % (what or os.path.basename(argv[0]), r["rc"], detail), r["rc"])
@@ -946,9 +946,10 @@ def collect(tree, cfg, runner=None, run_id=None, wall_s=None):
                                "inputs": [(rec["name"], st["steps"]["export"]["key"]) for rec, st in done],
                                "tools": {t: tool_identity(tools[t]) for t in TOOLS[step]}})
             out_dir = os.path.join(tree.out, "dataset")
-            argv = lambda: ([tools["uni_export"], out_dir] + inputs +  # noqa: E731
-                            ["--name", options.name, "--mcap-to-bag", tools["mcap_to_bag"], "--overwrite",
-                             "--quiet"] + splits + extra)
+            def argv(out_dir=out_dir, inputs=inputs, splits=splits, extra=extra):
+                return ([tools["uni_export"], out_dir] + inputs + ["--name", options.name, "--mcap-to-bag",
+                                                                  tools["mcap_to_bag"], "--overwrite", "--quiet"]
+                        + splits + extra)
         else:
             manifest = os.path.join(tree.out, "report_inputs.txt")
             lines = "".join("%s=%s outing=%s\n" % (rec["path"], trajectory_ref(tree.step_dir(rec["name"], "recover"),
@@ -959,9 +960,11 @@ def collect(tree, cfg, runner=None, run_id=None, wall_s=None):
                                "recover": [st["steps"]["recover"]["key"] for _rec, st in done],
                                "tools": {t: tool_identity(tools[t]) for t in TOOLS[step]}})
             out_dir = os.path.join(tree.out, "report")
-            write_text(manifest, lines)
-            argv = lambda: ([tools["uni_dataset_report"], manifest, "--out", out_dir,  # noqa: E731
-                             "--name", options.name, "--uni-mcap", tools["uni_mcap"], "--overwrite"] + extra)
+
+            def argv(manifest=manifest, lines=lines, out_dir=out_dir, extra=extra):
+                write_text(manifest, lines)
+                return [tools["uni_dataset_report"], manifest, "--out", out_dir, "--name", options.name,
+                        "--uni-mcap", tools["uni_mcap"], "--overwrite"] + extra
         result, entry = corpus_step(tree, cfg, cstatus, step, key, out_dir, argv, runner)
         corpus[step] = {"result": result, "reason": entry.get("reason", ""), "wall_s": entry.get("wall_s"),
                         "recordings": len(done)}

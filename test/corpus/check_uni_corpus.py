@@ -110,12 +110,11 @@ def content(path):
     return hashlib.sha256(data).hexdigest()
 
 
-def compare_trees(a, b, what):
+def tree_differences(a, b):
+    """-> (files only in one tree, files whose content differs, number of files compared)."""
     fa, fb = output_files(a), output_files(b)
-    check(sorted(fa) == sorted(fb), "%s: the same files (only in one: %s)" % (what, sorted(set(fa) ^ set(fb))))
     differ = [f for f in sorted(set(fa) & set(fb)) if content(os.path.join(a, f)) != content(os.path.join(b, f))]
-    check(not differ, "%s: identical outputs (differ: %s)" % (what, differ))
-    return len(fa)
+    return sorted(set(fa) ^ set(fb)), differ, len(fa)
 
 
 if os.path.isdir(work):
@@ -187,7 +186,18 @@ check(s["overhead"]["recordings"] == 3 and 0 <= s["overhead"]["overhead_s"] < s[
 check("3 finished, 0 failed" in p.stdout, "run prints the result: " + p.stdout)
 
 # --- 2. A second run does nothing ------------------------------------------------------------------------------------
+def log_mtimes(out):
+    """Every step's and corpus step's log (a step that runs rewrites its log): {path: mtime_ns}."""
+    found = {}
+    for root, _dirs, names in os.walk(out):
+        if os.path.basename(root) == "logs":
+            for n in names:
+                found[os.path.join(root, n)] = os.stat(os.path.join(root, n)).st_mtime_ns
+    return found
+
+
 before = output_files("out")
+logs_before = log_mtimes("out")
 t0 = time.monotonic()
 p = corpus("out", "corpus.yaml")
 print("second run: %.1f s" % (time.monotonic() - t0))
@@ -195,7 +205,11 @@ s = summary("out")
 check(s["this_run"]["skipped"] == 3 and s["this_run"]["done"] == 0, "second run: 3 skipped: %s" % s["this_run"])
 check(all(v["ran"] == 0 for v in s["steps"].values()), "second run: no step ran: %s" % s["steps"])
 check(all(v["result"] == "skipped" for v in s["corpus_steps"].values()), "second run: corpus steps skipped")
-check(output_files("out") == before, "second run: no output file written (sizes and mtimes unchanged)")
+check(log_mtimes("out") == logs_before and len(logs_before) == 3 * 6 + 2, "second run: no tool ran (no log "
+      "rewritten; %d logs)" % len(logs_before))
+after = output_files("out")
+check(after == before, "second run: no output file written (sizes and mtimes unchanged; changed: %s)"
+      % sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k)))
 
 # A changed option of one step re-runs that step and what reads it, nothing else.
 p = corpus("out", "corpus.yaml", "--audit-args=--min-height 0.3")
@@ -230,6 +244,23 @@ proc.wait()
 check(killed_during is not None, "killed while a step was in flight (proc exit %s)" % proc.returncode)
 print("killed during %s" % killed_during)
 check(not os.path.exists("out/summary.json"), "the killed run wrote no summary")
+# What the kill left: every step folder under its final name is a finished step (status done, outputs as recorded);
+# anything in flight is a .partial.
+for n in NAMES:
+    R = os.path.join("out/recordings", n)
+    if not os.path.isdir(R):
+        continue
+    try:
+        steps_done = {k: v for k, v in json.load(open(os.path.join(R, "status.json")))["steps"].items()
+                      if v.get("state") == "done"}
+    except (OSError, ValueError, KeyError):
+        steps_done = {}
+    for step in STEPS.split(","):
+        if os.path.isdir(os.path.join(R, step)):
+            folder_files = sorted(os.path.relpath(os.path.join(r, f), os.path.join(R, step))
+                                  for r, _d, fs in os.walk(os.path.join(R, step)) for f in fs)
+            check(step in steps_done and sorted(steps_done[step]["outputs"]) == folder_files,
+                  "after the kill: %s/%s under its final name is a finished step" % (n, step))
 p = run(UC + ["run", "corpus.yaml", "--out", "out", "-j", "1", "--trajectory-source", "ground-truth", "--steps",
               STEPS, "--audit-args=--min-height 0.3"] + LIGHT)
 s = summary("out")
@@ -237,18 +268,20 @@ check(s["finished"] == 3, "restart: 3 finished: %s" % s["this_run"])
 check(status("out", "r1")["last_run"]["result"] == "skipped", "restart: r1 (done before the kill) not redone")
 check(not any(d.endswith((".partial", ".old")) for n in NAMES for d in os.listdir(os.path.join("out/recordings", n))),
       "restart: no half-written step folder left")
-n_files = compare_trees("out_ref", "out", "killed + restarted vs clean run")
+only, differ, n_files = tree_differences("out_ref", "out")
+check(not only and not differ, "killed + restarted vs clean run: identical outputs (only in one: %s; differ: %s)"
+      % (only, differ))
 print("compared %d output files" % n_files)
-# The comparison can fail: a changed output is seen.
+check(n_files > 100, "the comparison covers the outputs (%d files)" % n_files)
+# The comparison can fail: a changed output and a missing one are seen.
 shutil.rmtree("out")
 shutil.copytree("out_ref", "out_mod")
 with open("out_mod/recordings/r2/recover/r2.tum", "a") as f:
     f.write("# changed\n")
-probe = list(failures)
-compare_trees("out_ref", "out_mod", "(self-check: a changed file is seen)")
-check(len(failures) == len(probe) + 1, "the tree comparison sees a changed file")
-if len(failures) == len(probe) + 1:
-    failures.pop(-2)  # the expected difference
+os.remove("out_mod/recordings/r3/export/o3_seg0.bag")
+only, differ, _n = tree_differences("out_ref", "out_mod")
+check(differ == ["recordings/r2/recover/r2.tum"] and only == ["recordings/r3/export/o3_seg0.bag"],
+      "the tree comparison sees a changed and a missing file: %s %s" % (differ, only))
 shutil.rmtree("out_mod")
 os.rename("out_ref", "out")
 
