@@ -43,6 +43,7 @@ class SlurmCluster:
     def __init__(self, cpus=2, base_dir=None, keep=False):
         self.cpus = cpus
         self.dir = tempfile.mkdtemp(prefix="uc_slurm_", dir=base_dir or "/tmp")
+        os.chmod(self.dir, 0o755)  # munged wants its socket's folder searchable by all
         self.keep = keep
         self.procs = []
         self.stopped = False
