@@ -27,27 +27,15 @@ import time
 
 import yaml
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from corpus_checks import check, finish, fresh_work_with_recordings, run  # noqa: E402
+
 corpus_tool, synth, work = (os.path.abspath(a) for a in sys.argv[1:4])
 # Run with this interpreter (Debian's python3), not whatever "python3" PATH finds first.
 UC = [sys.executable, corpus_tool]
-failures = []
 # Keep the tests light: no plots in the per-recording reports, small anonymizer work.
 LIGHT = ["--report-args=--no-plots", "--corpus-report-args=--no-plots"]
 STEPS = "validate,recover,anonymize,export,report,audit"
-
-
-def check(cond, what):
-    if not cond:
-        failures.append(what)
-        print("FAIL:", what)
-    return cond
-
-
-def run(args, expect=0, timeout=600, **kw):
-    p = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=timeout, **kw)
-    check(p.returncode == expect, "%s: exit %d (expected %d)\n%s\n%s" % (" ".join(map(str, args)), p.returncode,
-                                                                          expect, p.stdout[-3000:], p.stderr[-3000:]))
-    return p
 
 
 def corpus(out, manifest, *extra, expect=0, jobs=2):
@@ -117,16 +105,8 @@ def tree_differences(a, b):
     return sorted(set(fa) ^ set(fb)), differ, len(fa)
 
 
-if os.path.isdir(work):
-    shutil.rmtree(work)
-os.makedirs(work)
-os.chdir(work)
-
 # --- Recordings and manifests ---------------------------------------------------------------------------------------
-os.makedirs("rec")
-for seed in (1, 2, 3):
-    run([synth, "--out", "rec/r%d.mcap" % seed, "--seed", seed, "--duration", 6, "--width", 320, "--height", 180,
-         "--fps", 10, "--quiet"])
+fresh_work_with_recordings(work, synth)
 entries = [{"path": "rec/r1.mcap", "outing": "o1", "operator": "ann", "city": "zurich", "rig": "A",
             "split": "train"},
            {"path": "rec/r2.mcap", "outing": "o2", "operator": "ben", "city": "bern", "rig": "B", "split": "train"},
@@ -359,7 +339,4 @@ check("sbatch" in p.stdout or "Slurm" in p.stdout, "--help")
 p = run(UC + ["run", "--help"])
 check("--slurm-mem" in p.stdout and "--trajectory-source" in p.stdout, "run --help")
 
-if failures:
-    print("%d check(s) failed" % len(failures))
-    sys.exit(1)
-print("all checks passed")
+finish()

@@ -9,8 +9,6 @@ process, are stopped on every exit path; the test checks that none is left.
 Usage: check_uni_corpus_slurm.py UNI_CORPUS UNI_SYNTH WORK_DIR"""
 import json
 import os
-import shutil
-import subprocess
 import sys
 import time
 
@@ -18,34 +16,13 @@ import yaml
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import slurm_local  # noqa: E402
+from corpus_checks import check, finish, fresh_work_with_recordings, run  # noqa: E402
 
 corpus_tool, synth, work = (os.path.abspath(a) for a in sys.argv[1:4])
 UC = [sys.executable, corpus_tool]
-failures = []
 
 
-def check(cond, what):
-    if not cond:
-        failures.append(what)
-        print("FAIL:", what)
-    return cond
-
-
-def run(args, expect=0, timeout=600, **kw):
-    p = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=timeout, **kw)
-    check(p.returncode == expect, "%s: exit %d (expected %d)\n%s\n%s" % (" ".join(map(str, args)), p.returncode,
-                                                                          expect, p.stdout[-3000:], p.stderr[-3000:]))
-    return p
-
-
-if os.path.isdir(work):
-    shutil.rmtree(work)
-os.makedirs(work)
-os.chdir(work)
-os.makedirs("rec")
-for seed in (1, 2, 3):
-    run([synth, "--out", "rec/r%d.mcap" % seed, "--seed", seed, "--duration", 6, "--width", 320, "--height", 180,
-         "--fps", 10, "--quiet"])
+fresh_work_with_recordings(work, synth)
 with open("rec/r4.mcap", "wb") as f:
     f.write(os.urandom(200000))
 entries = [{"path": "rec/r%d.mcap" % i, "outing": "o%d" % i, "operator": "op%d" % (i % 2), "city": "bern",
@@ -115,7 +92,4 @@ finally:
     check(not left, "every Slurm daemon and job process stopped: %s" % left)
     check(not os.path.exists(cluster.dir), "the cluster's temporary folder removed")
 
-if failures:
-    print("%d check(s) failed" % len(failures))
-    sys.exit(1)
-print("all checks passed")
+finish()
