@@ -4,7 +4,7 @@
 tools, and a second run that has nothing to do), and optionally the same corpus through a single-node Slurm on this
 machine (test/corpus/slurm_local.py) for the Slurm run's wall time.
 
-usage: source scripts/env.sh && scripts/bench_corpus.py [--count 5] [--duration 600] [--size 320x180] [--fps 10]
+usage: source scripts/env.sh && python3 scripts/bench_corpus.py [--count 5] [--duration 600] [--size 320x180] [--fps 10]
            [-j 2] [--slurm] [--work DIR] [--steps ...]
 
 The recordings are made once (kept in WORK/rec, reused when the parameters match). Trajectories: uni_synth's exact
