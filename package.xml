@@ -74,5 +74,7 @@
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">npm</test_depend>
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">liburdfdom-tools</test_depend>  <!-- check_urdf -->
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">python3-skimage</test_depend>   <!-- a photograph with a face -->
+  <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">slurm-wlm</test_depend>         <!-- uni_corpus_slurm -->
+  <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">munge</test_depend>
   <!-- Also the zstd command line tool (Debian zstd; no rosdep key for Debian), for the recording round trip. -->
 </package>

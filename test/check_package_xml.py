@@ -45,11 +45,13 @@ KEYS = {
     # --tests
     "opencv-data": "opencv-data",
     "nodejs": "nodejs", "npm": "npm", "liburdfdom-tools": "liburdfdom-tools", "python3-skimage": "python3-skimage",
+    "python3-yaml": "python3-yaml",  # uni_corpus' manifests (also a test_depend)
+    "slurm-wlm": "slurm-wlm", "munge": "munge",  # uni_corpus_slurm: a single-node Slurm on localhost
     "zstd": None,  # the zstd CLI: no rosdep key for Debian (a comment in package.xml says so)
     # --rviz
     "rviz": None,  # optional (setup.sh --rviz, launch args rviz:=true)
 }
-NO_ROSDEP_KEY = {"libtorch-dev", "opencv-data"}  # keys in rosdep/uni_nav.yaml
+NO_ROSDEP_KEY = {"libtorch-dev", "opencv-data", "slurm-wlm", "munge"}  # keys in rosdep/uni_nav.yaml
 
 
 def setup_packages(text):
