@@ -761,6 +761,17 @@ def process_recording(tree, cfg, rec, runner, run_id):
                 "steps_ran": [], "steps_skipped": [], "wall_s": 0.0, "tool_wall_s": 0.0}
     try:
         return _process_locked(tree, cfg, rec, runner, run_id, t0)
+    except Exception as e:  # noqa: BLE001 -- one recording's unexpected error (disk full, ...) must not stop the others
+        reason = "uni_corpus: %s: %s" % (type(e).__name__, e)
+        last = {"run_id": run_id, "result": "failed", "reason": reason, "steps_ran": [], "steps_skipped": [],
+                "wall_s": time.monotonic() - t0, "tool_wall_s": 0.0}
+        try:
+            status = load_status(tree, rec)
+            status.update({"state": "failed", "reason": reason, "updated_unix": time.time(), "last_run": last})
+            write_json(tree.status(name), status)
+        except Exception:  # noqa: BLE001 -- the status cannot be written either: the run's output still says why
+            pass
+        return dict(last, name=name)
     finally:
         lock.release()
 
@@ -923,7 +934,7 @@ def corpus_step(tree, cfg, cstatus, step, key, out_dir, argv_fn, runner):
     return ("done" if r["rc"] == 0 else "failed"), entry
 
 
-def collect(tree, cfg, runner=None, run_id=None, wall_s=None):
+def collect(tree, cfg, runner=None, run_id=None, wall_s=None, results=None):
     """The corpus-level steps over the finished part, then OUT/summary.json + summary.md. -> summary dict."""
     runner = runner or Runner()
     options = Options.from_json(cfg["options"])
@@ -968,13 +979,13 @@ def collect(tree, cfg, runner=None, run_id=None, wall_s=None):
         result, entry = corpus_step(tree, cfg, cstatus, step, key, out_dir, argv, runner)
         corpus[step] = {"result": result, "reason": entry.get("reason", ""), "wall_s": entry.get("wall_s"),
                         "recordings": len(done)}
-    summary = make_summary(tree, cfg, corpus, run_id or cfg.get("run_id"), wall_s)
+    summary = make_summary(tree, cfg, corpus, run_id or cfg.get("run_id"), wall_s, results)
     write_json(os.path.join(tree.out, "summary.json"), summary)
     write_text(os.path.join(tree.out, "summary.md"), summary_markdown(summary))
     return summary
 
 
-def make_summary(tree, cfg, corpus, run_id, wall_s):
+def make_summary(tree, cfg, corpus, run_id, wall_s, results=None):
     options = Options.from_json(cfg["options"])
     rows = []
     per_step = {s: {"ran": 0, "skipped": 0, "failed": 0, "wall_s": 0.0, "tool_wall_s": 0.0, "cpu_s": 0.0,
@@ -985,6 +996,11 @@ def make_summary(tree, cfg, corpus, run_id, wall_s):
     for rec in cfg["recordings"]:
         st = read_json(tree.status(rec["name"])) or {}
         last = st.get("last_run") or {}
+        mine = {r["name"]: r for r in results or []}.get(rec["name"])
+        if mine and last.get("run_id") != run_id:  # this run's result, its status file unwritable
+            st = dict(st, state=mine["result"] if mine["result"] == "failed" else st.get("state"),
+                      reason=mine["reason"])
+            last = dict(mine, run_id=run_id)
         this_run = last.get("run_id") == run_id
         result = last.get("result") if this_run else "not_run"
         if result not in counts:
@@ -1137,8 +1153,8 @@ def run_local(tree, cfg, jobs, progress=True):
                 f.cancel()
             raise
     if progress:
-        log("collecting: %s" % ", ".join(Options.from_json(cfg["options"]).corpus_steps) or "summary")
-    return collect(tree, cfg, runner, run_id, time.monotonic() - t0)
+        log("collecting: %s" % (", ".join(Options.from_json(cfg["options"]).corpus_steps) or "summary"))
+    return collect(tree, cfg, runner, run_id, time.monotonic() - t0, results)
 
 
 def process_task(tree, index, tasks_file):

@@ -12,8 +12,8 @@ mcap_to_bag --trajectory, uni_dataset_report, uni_audit, and at the corpus level
    (byte for byte; JSON with wall-clock fields removed);
 4. one recording made unreadable: reported failed with the reason (validate: unreadable), the others complete, the
    dataset and report cover the finished part; in an existing tree too;
-5. uni_recover missing ("uni_recover not found"), bad manifests, usage errors, the CSV manifest, a folder, status,
-   the Slurm --dry-run script.
+5. uni_recover missing ("uni_recover not found"), bad manifests, usage errors, the CSV manifest, a folder, an
+   unexpected error in one recording (the others complete), status, the Slurm --dry-run script.
 Usage: check_uni_corpus.py UNI_CORPUS UNI_SYNTH WORK_DIR"""
 import csv
 import hashlib
@@ -323,6 +323,14 @@ check(s["finished"] == 2 and s["recordings_detail"][1]["operator"] == "ben", "CS
 p = run(UC + ["run", "rec", "--out", "folderout", "--trajectory-source", "ground-truth", "--steps", "validate",
               "--corpus-steps", "none"])
 check(summary("folderout")["finished"] == 3, "a folder: 3 recordings")
+# An unexpected error in one recording (its status file cannot be written: a folder stands at its name) fails that
+# recording only, with the reason, and the run's exit status says so.
+os.makedirs("brokenout/recordings/r1/status.json")
+p = run(UC + ["run", "corpus.yaml", "--out", "brokenout", "--trajectory-source", "ground-truth", "--steps", "validate",
+              "--corpus-steps", "none"], expect=1)
+s = summary("brokenout")
+check(s["this_run"]["done"] == 2 and s["this_run"]["failed"] == 1 and "failed: r1: uni_corpus: IsADirectoryError"
+      in p.stdout, "an unexpected error fails its recording only: %s %s" % (s["this_run"], p.stdout))
 p = run(UC + ["status", "out"])
 check("3 finished" in p.stdout, "status: " + p.stdout)
 p = run(UC + ["run", "corpus.yaml", "--out", "dry", "--trajectory-source", "ground-truth", "--slurm", "--dry-run",
