@@ -185,9 +185,9 @@ TEST(ConfigDefaults, EveryConfigFileListsEveryParameterWithItsDefault) {
     ++checked;
   }
 #ifdef UNI_NAV_CONFIG_TEST_POLICY
-  EXPECT_EQ(checked, 6);
+  EXPECT_EQ(checked, 7);
 #else
-  EXPECT_EQ(checked, 5);
+  EXPECT_EQ(checked, 6);
 #endif
 }
 
