@@ -597,8 +597,12 @@ class ScanVisitor : public StreamVisitor {
 
 Status IndexedReader::open(const Source& source, const StreamOptions& scan_options) {
   source_ = &source;
+  scan_options_ = scan_options;
   max_chunk_size_ = scan_options.max_chunk_uncompressed_size;
   summary_ = Summary{};
+  for (bool& k : known_) k = false;
+  walked_ = rebuilt_ = completed_ = false;
+  data_end_ = 0;
   const uint8_t* d = source.data();
   const uint64_t n = source.size();
   if (n < sizeof(kMagic) || std::memcmp(d, kMagic, sizeof(kMagic)) != 0) {
@@ -636,8 +640,8 @@ Status IndexedReader::open(const Source& source, const StreamOptions& scan_optio
         Status s = readSummarySection(footer.summary_start, summary_end);
         if (s) {
           summary_.has_summary_section = true;
-          const bool has_messages = !summary_.has_statistics || summary_.statistics.message_count > 0;
-          if (summary_.chunk_indexes.empty() && has_messages) scanUnchunkedMessages();
+          data_end_ = footer.summary_start;
+          judgeSummary();
           return Status::ok();
         }
         summary_.problems.push_back(s);
@@ -649,6 +653,8 @@ Status IndexedReader::open(const Source& source, const StreamOptions& scan_optio
   summary_ = Summary{};
   summary_.problems = problems;
   scan(scan_options);
+  for (bool& k : known_) k = true;
+  walked_ = rebuilt_ = true;
   return Status::ok();
 }
 
@@ -660,11 +666,12 @@ Status IndexedReader::readSummarySection(uint64_t start, uint64_t end) {
       d, start, end,
       [&](uint8_t op, uint64_t pos, const uint8_t* c, uint64_t len) {
         Status r;
+        summary_.summary_opcodes.insert(op);
         switch (static_cast<Opcode>(op)) {
           case Opcode::kSchema: {
             Schema x;
             r = parseSchema(c, len, &x);
-            if (r) summary_.schemas.emplace(x.id, std::move(x));
+            if (r && x.id != 0) summary_.schemas.emplace(x.id, std::move(x));
             break;
           }
           case Opcode::kChannel: {
@@ -715,6 +722,42 @@ Status IndexedReader::readSummarySection(uint64_t start, uint64_t end) {
   return Status::ok();
 }
 
+void IndexedReader::judgeSummary() {
+  Summary& sum = summary_;
+  auto has = [&](Opcode op) { return sum.summary_opcodes.count(static_cast<uint8_t>(op)) > 0; };
+  const bool st = sum.has_statistics;
+  const Statistics& x = sum.statistics;
+  auto disagree = [&](const std::string& what) {
+    sum.problems.push_back(Status(StatusCode::kIndexMismatch, what, data_end_, static_cast<int>(Opcode::kStatistics)));
+  };
+  // Channels: the summary's group is complete when the statistics (if any) count no more channels and every channel
+  // with a message count is in it; without a group, only when the statistics say there are none.
+  bool channels = false;
+  if (has(Opcode::kChannel)) {
+    channels = true;
+    if (st) {
+      uint64_t uncounted = 0;
+      for (const auto& kv : x.channel_message_counts) uncounted += sum.channels.count(kv.first) ? 0 : 1;
+      channels = uncounted == 0 && x.channel_count <= sum.channels.size();
+      if (!channels)
+        disagree("the summary holds " + u64s(sum.channels.size()) + " Channel records, its Statistics count " +
+                 u64s(x.channel_count) + " channels (" + u64s(uncounted) +
+                 " with messages are missing); the channels are rebuilt from the data section");
+    }
+  } else {
+    channels = st && x.channel_count == 0 && x.channel_message_counts.empty();
+  }
+  known_[kChannels] = channels;
+  // Schemas: likewise, and every channel's schema must be there (no group is fine when no channel has a schema).
+  bool schemas = has(Opcode::kSchema) ? (!st || x.schema_count <= sum.schemas.size())
+                                      : (st ? x.schema_count == 0 : channels);
+  for (const auto& kv : sum.channels)
+    if (kv.second.schema_id != 0 && !sum.schemas.count(kv.second.schema_id)) schemas = false;
+  known_[kSchemas] = schemas;
+  known_[kStatistics] = st;
+  // Chunk, attachment and metadata indexes are checked by walk().
+}
+
 void IndexedReader::scan(const StreamOptions& options) {
   ScanVisitor v(&summary_);
   const StreamResult r = readStream(*source_, v, options);
@@ -722,21 +765,249 @@ void IndexedReader::scan(const StreamOptions& options) {
   summary_.scan_status = r.status;
 }
 
-void IndexedReader::scanUnchunkedMessages() {
-  // Messages outside chunks are not indexed by the summary: find them by skipping from record to record.
+const Summary& IndexedReader::summary() const {
+  if (source_ && !completed_) {
+    completed_ = true;
+    walk();
+    if (!known_[kSchemas] || !known_[kChannels] || !known_[kStatistics]) rebuildFromData();
+    // Messages counted on a channel that has no Channel record anywhere cannot be delivered: say so up front.
+    for (const auto& kv : summary_.statistics.channel_message_counts)
+      if (kv.second > 0 && !summary_.channels.count(kv.first))
+        summary_.problems.push_back(Status(StatusCode::kMissingRecord,
+                                           u64s(kv.second) + " message(s) on channel " + std::to_string(kv.first) +
+                                               ", which has no Channel record in the file: they cannot be delivered"));
+  }
+  return summary_;
+}
+
+void IndexedReader::walk() const {
+  if (walked_) return;
+  walked_ = true;
+  // Jump over the indexed chunks; if that goes wrong (an index whose lengths lie), walk every record instead.
+  if (!walkOnce(true)) (void)walkOnce(false);
+  known_[kChunkIndexes] = known_[kAttachmentIndexes] = known_[kMetadataIndexes] = true;
+}
+
+bool IndexedReader::walkOnce(bool jump) const {
+  Summary& sum = summary_;
   const uint8_t* d = source_->data();
-  uint64_t stop = 0;
-  (void)forEachRecord(
-      d, sizeof(kMagic), source_->size(),
-      [&](uint8_t op, uint64_t pos, const uint8_t* c, uint64_t len) {
-        if (op == static_cast<uint8_t>(Opcode::kMessage)) {
-          Message m;
-          if (parseMessage(c, len, &m)) summary_.unchunked_messages.push_back({m.log_time, pos, m.channel_id});
+  const uint64_t end = data_end_;
+  std::map<uint64_t, uint64_t> regions;  // indexed chunk offset -> end of the chunk and its message indexes
+  for (const ChunkIndex& ci : sum.chunk_indexes) {
+    const uint64_t chunk_end = ci.chunk_start_offset + ci.chunk_length;  // inside the file (readSummarySection)
+    if (ci.chunk_start_offset < sizeof(kMagic) || chunk_end > end) continue;
+    regions.emplace(ci.chunk_start_offset,
+                    ci.message_index_length <= end - chunk_end ? chunk_end + ci.message_index_length : chunk_end);
+  }
+  std::map<uint64_t, const AttachmentIndex*> attachment_at;
+  for (const AttachmentIndex& ai : sum.attachment_indexes) attachment_at[ai.offset] = &ai;
+  std::map<uint64_t, const MetadataIndex*> metadata_at;
+  for (const MetadataIndex& mi : sum.metadata_indexes) metadata_at[mi.offset] = &mi;
+
+  std::vector<ChunkIndex> chunks;  // not in the chunk index
+  std::vector<MessageLocation> messages;
+  std::vector<AttachmentIndex> attachments;
+  std::vector<MetadataIndex> metadata;
+  bool in_chunk_indexes = false;  // the MessageIndex records that follow belong to chunks.back()
+  bool clean = false;
+  uint64_t pos = sizeof(kMagic);
+  while (true) {
+    if (pos >= end) {
+      clean = pos == end;
+      break;
+    }
+    if (jump) {
+      const auto r = regions.find(pos);
+      if (r != regions.end()) {
+        pos = r->second;
+        in_chunk_indexes = false;
+        continue;
+      }
+    }
+    if (end - pos < kRecordPrefix) break;
+    const uint8_t op = d[pos];
+    uint64_t len;
+    std::memcpy(&len, d + pos + 1, 8);
+    if (len > end - pos - kRecordPrefix) break;
+    const uint8_t* c = d + pos + kRecordPrefix;
+    const Opcode o = static_cast<Opcode>(op);
+    if (o == Opcode::kDataEnd || o == Opcode::kFooter || isSummaryOnly(op)) {
+      clean = true;  // the data section ends here
+      break;
+    }
+    if (o != Opcode::kMessageIndex) in_chunk_indexes = false;
+    switch (o) {
+      case Opcode::kChunk: {
+        Chunk ch;
+        if (regions.count(pos) || !parseChunk(c, len, &ch)) break;
+        ChunkIndex ci;
+        ci.message_start_time = ch.message_start_time;
+        ci.message_end_time = ch.message_end_time;
+        ci.chunk_start_offset = pos;
+        ci.chunk_length = kRecordPrefix + len;
+        ci.compression = ch.compression;
+        ci.compressed_size = ch.records_size;
+        ci.uncompressed_size = ch.uncompressed_size;
+        chunks.push_back(std::move(ci));
+        in_chunk_indexes = true;
+        break;
+      }
+      case Opcode::kMessageIndex:
+        if (in_chunk_indexes && len >= 2) {
+          uint16_t id;
+          std::memcpy(&id, c, 2);
+          chunks.back().message_index_offsets[id] = pos;
+          chunks.back().message_index_length += kRecordPrefix + len;
         }
-        return op != static_cast<uint8_t>(Opcode::kDataEnd) && op != static_cast<uint8_t>(Opcode::kFooter) &&
-               !isSummaryOnly(op);
-      },
-      &stop);
+        break;
+      case Opcode::kMessage: {
+        Message m;
+        if (parseMessage(c, len, &m)) messages.push_back(MessageLocation{m.log_time, pos, m.channel_id});
+        break;
+      }
+      case Opcode::kSchema: {
+        Schema x;
+        if (parseSchema(c, len, &x) && x.id != 0) sum.schemas.emplace(x.id, std::move(x));
+        break;
+      }
+      case Opcode::kChannel: {
+        Channel x;
+        if (parseChannel(c, len, &x)) sum.channels.emplace(x.id, std::move(x));
+        break;
+      }
+      case Opcode::kAttachment: {
+        const auto it = attachment_at.find(pos);
+        if (it != attachment_at.end() && it->second->length == kRecordPrefix + len) {
+          attachments.push_back(*it->second);
+          break;
+        }
+        Attachment a;
+        if (!parseAttachment(c, len, &a)) break;
+        AttachmentIndex ai;
+        ai.offset = pos;
+        ai.length = kRecordPrefix + len;
+        ai.log_time = a.log_time;
+        ai.create_time = a.create_time;
+        ai.data_size = a.data.size();
+        ai.name = a.name;
+        ai.media_type = a.media_type;
+        attachments.push_back(std::move(ai));
+        break;
+      }
+      case Opcode::kMetadata: {
+        const auto it = metadata_at.find(pos);
+        if (it != metadata_at.end() && it->second->length == kRecordPrefix + len) {
+          metadata.push_back(*it->second);
+          break;
+        }
+        Metadata m;
+        if (parseMetadata(c, len, &m)) metadata.push_back(MetadataIndex{pos, kRecordPrefix + len, m.name});
+        break;
+      }
+      default:
+        break;  // Header, unknown and private records
+    }
+    pos += kRecordPrefix + len;
+  }
+  if (!clean && jump) return false;
+  if (!clean)
+    sum.problems.push_back(Status(StatusCode::kTruncated,
+                                  "the data section cannot be walked past this offset; records after it are not read",
+                                  pos));
+
+  auto present = [&](Opcode op) { return sum.summary_opcodes.count(static_cast<uint8_t>(op)) > 0; };
+  if (!chunks.empty()) {
+    if (present(Opcode::kChunkIndex))
+      sum.problems.push_back(Status(StatusCode::kIndexMismatch,
+                                    u64s(chunks.size()) + " chunk(s) from this offset on are not in the summary's "
+                                    "chunk index; they are read anyway",
+                                    chunks.front().chunk_start_offset, static_cast<int>(Opcode::kChunk)));
+    sum.chunk_indexes.insert(sum.chunk_indexes.end(), chunks.begin(), chunks.end());
+    sum.rebuilt.push_back("chunk indexes");
+  }
+  sum.unchunked_messages = std::move(messages);
+  auto same_offsets = [](const auto& a, const auto& b) {  // the same records, in any order
+    std::set<uint64_t> x, y;
+    for (const auto& i : a) x.insert(i.offset);
+    for (const auto& i : b) y.insert(i.offset);
+    return a.size() == b.size() && x == y;
+  };
+  if (!same_offsets(attachments, sum.attachment_indexes)) {
+    if (present(Opcode::kAttachmentIndex))
+      sum.problems.push_back(Status(StatusCode::kIndexMismatch,
+                                    "the summary's attachment index lists " + u64s(sum.attachment_indexes.size()) +
+                                        " attachment(s), the data section holds " + u64s(attachments.size()) +
+                                        " (or an index points elsewhere); rebuilt from the data section",
+                                    data_end_, static_cast<int>(Opcode::kAttachmentIndex)));
+    sum.attachment_indexes = std::move(attachments);
+    sum.rebuilt.push_back("attachment indexes");
+  }
+  if (!same_offsets(metadata, sum.metadata_indexes)) {
+    if (present(Opcode::kMetadataIndex))
+      sum.problems.push_back(Status(StatusCode::kIndexMismatch,
+                                    "the summary's metadata index lists " + u64s(sum.metadata_indexes.size()) +
+                                        " record(s), the data section holds " + u64s(metadata.size()) +
+                                        " (or an index points elsewhere); rebuilt from the data section",
+                                    data_end_, static_cast<int>(Opcode::kMetadataIndex)));
+    sum.metadata_indexes = std::move(metadata);
+    sum.rebuilt.push_back("metadata indexes");
+  }
+  return true;
+}
+
+namespace {
+
+// Schemas, channels and counts of the data section (chunks included), for the groups a summary lacks.
+class RebuildVisitor : public StreamVisitor {
+ public:
+  void onSchema(const Schema& s, const RecordInfo& r) override {
+    if (r.in_summary || s.id == 0) return;
+    schemas.emplace(s.id, s);
+  }
+  void onChannel(const Channel& c, const RecordInfo& r) override {
+    if (!r.in_summary) channels.emplace(c.id, c);
+  }
+  void onMessage(const Message& m, const RecordInfo& r) override {
+    if (r.in_summary) return;
+    if (stats.message_count == 0 || m.log_time < stats.message_start_time) stats.message_start_time = m.log_time;
+    if (stats.message_count == 0 || m.log_time > stats.message_end_time) stats.message_end_time = m.log_time;
+    stats.message_count++;
+    stats.channel_message_counts[m.channel_id]++;
+  }
+  void onProblem(const Status& s) override { problems.push_back(s); }
+
+  std::map<uint16_t, Schema> schemas;
+  std::map<uint16_t, Channel> channels;
+  Statistics stats;
+  std::vector<Status> problems;
+};
+
+}  // namespace
+
+void IndexedReader::rebuildFromData() const {
+  if (rebuilt_) return;
+  rebuilt_ = true;
+  walk();
+  RebuildVisitor v;
+  (void)readStream(*source_, v, scan_options_);
+  Summary& sum = summary_;
+  for (auto& kv : v.schemas) sum.schemas.emplace(kv.first, std::move(kv.second));
+  for (auto& kv : v.channels) sum.channels.emplace(kv.first, std::move(kv.second));
+  if (!known_[kSchemas]) sum.rebuilt.push_back("schemas");
+  if (!known_[kChannels]) sum.rebuilt.push_back("channels");
+  if (!known_[kStatistics]) {
+    Statistics& st = v.stats;
+    st.schema_count = static_cast<uint16_t>(v.schemas.size());
+    st.channel_count = static_cast<uint32_t>(v.channels.size());
+    st.attachment_count = static_cast<uint32_t>(sum.attachment_indexes.size());
+    st.metadata_count = static_cast<uint32_t>(sum.metadata_indexes.size());
+    st.chunk_count = static_cast<uint32_t>(sum.chunk_indexes.size());
+    sum.statistics = st;
+    sum.has_statistics = true;
+    sum.rebuilt.push_back("statistics");
+  }
+  sum.problems.insert(sum.problems.end(), v.problems.begin(), v.problems.end());
+  known_[kSchemas] = known_[kChannels] = known_[kStatistics] = true;
 }
 
 namespace {
@@ -870,10 +1141,18 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
                                    const std::function<void(const Status&)>& on_problem) {
   peak_chunk_bytes_ = 0;
   if (!source_) return Status(StatusCode::kInvalidArgument, "readMessages before open");
+  walk();  // chunks and messages the summary does not index
+  // Choosing channels by topic needs every channel.
+  if (!o.topics.empty() && !known_[kChannels]) rebuildFromData();
+  // Schema and Channel records met in the chunks read fill what the summary lacks.
+  const bool harvest = !known_[kChannels] || !known_[kSchemas];
   std::set<uint16_t> wanted;
   for (const auto& kv : summary_.channels)
     if (o.topics.empty() || o.topics.count(kv.second.topic)) wanted.insert(kv.first);
-  auto want_channel = [&](uint16_t id) { return o.topics.empty() || wanted.count(id) > 0; };
+  // A channel without a Channel record is read too: its messages are reported as not delivered.
+  auto want_channel = [&](uint16_t id) {
+    return o.topics.empty() || wanted.count(id) > 0 || summary_.channels.count(id) == 0;
+  };
   auto in_range = [&](Timestamp t) { return t >= o.start && t < o.end; };
 
   // Chunks that can hold wanted messages, by start time.
@@ -882,7 +1161,7 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     if (ci.message_end_time < o.start || ci.message_start_time >= o.end) continue;
     if (!o.topics.empty() && !ci.message_index_offsets.empty()) {
       bool any = false;
-      for (const auto& kv : ci.message_index_offsets) any = any || wanted.count(kv.first) > 0;
+      for (const auto& kv : ci.message_index_offsets) any = any || want_channel(kv.first);
       if (!any) continue;
     }
     chunks.push_back(&ci);
@@ -891,6 +1170,8 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     return a->message_start_time < b->message_start_time;
   });
 
+  std::map<uint16_t, std::pair<uint64_t, uint64_t>> lost;  // channel -> messages not delivered, first offset
+  std::set<uint16_t> schemaless;                          // channels whose schema is missing (reported once)
   std::priority_queue<Pending, std::vector<Pending>, std::greater<Pending>> heap;
   for (const MessageLocation& m : summary_.unchunked_messages) {
     if (!in_range(m.log_time) || !want_channel(m.channel_id)) continue;
@@ -960,7 +1241,16 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     if (!in_file) source_->release(at, ci.chunk_length);
     std::vector<Pending> found;
     Status s = iterateChunkRecords(prepared.chunk, at, prepared.records, /*verify_crc=*/false, [&](const RecordInfo& r) {
-      if (r.opcode != static_cast<uint8_t>(Opcode::kMessage)) return;
+      if (r.opcode != static_cast<uint8_t>(Opcode::kMessage)) {
+        if (harvest && r.opcode == static_cast<uint8_t>(Opcode::kChannel)) {
+          Channel c;
+          if (parseChannel(r.content, r.length, &c)) summary_.channels.emplace(c.id, std::move(c));
+        } else if (harvest && r.opcode == static_cast<uint8_t>(Opcode::kSchema)) {
+          Schema x;
+          if (parseSchema(r.content, r.length, &x) && x.id != 0) summary_.schemas.emplace(x.id, std::move(x));
+        }
+        return;
+      }
       Message m;
       if (!parseMessage(r.content, r.length, &m) || !in_range(m.log_time) || !want_channel(m.channel_id)) return;
       found.push_back(Pending{m.log_time, at, r.offset_in_chunk, slot, r.content, r.length});
@@ -992,13 +1282,32 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     heap.pop();
     Message m;
     (void)parseMessage(p.content, p.length, &m);
-    const auto ch = summary_.channels.find(m.channel_id);
+    auto ch = summary_.channels.find(m.channel_id);
+    bool deliver = true;
     if (ch == summary_.channels.end()) {
-      if (on_problem)
-        on_problem(Status(StatusCode::kInvalidRecord, "message on unknown channel " + std::to_string(m.channel_id),
-                          p.file_offset, static_cast<int>(Opcode::kMessage)));
-    } else {
-      const auto sc = summary_.schemas.find(ch->second.schema_id);
+      // Not in the summary nor in the chunks read so far: look through the whole data section (once).
+      rebuildFromData();
+      ch = summary_.channels.find(m.channel_id);
+      if (ch == summary_.channels.end()) {
+        auto& l = lost[m.channel_id];
+        if (l.first++ == 0) l.second = p.file_offset;
+        deliver = false;
+      } else {
+        deliver = o.topics.empty() || o.topics.count(ch->second.topic) > 0;
+      }
+    }
+    if (deliver) {
+      auto sc = summary_.schemas.find(ch->second.schema_id);
+      if (sc == summary_.schemas.end() && ch->second.schema_id != 0) {
+        rebuildFromData();
+        sc = summary_.schemas.find(ch->second.schema_id);
+        if (sc == summary_.schemas.end() && schemaless.insert(ch->first).second && on_problem)
+          on_problem(Status(StatusCode::kMissingRecord,
+                            "channel " + std::to_string(ch->first) + " ('" + ch->second.topic + "') refers to schema " +
+                                std::to_string(ch->second.schema_id) +
+                                ", which is not in the file; its messages are delivered without a schema",
+                            p.file_offset, static_cast<int>(Opcode::kChannel)));
+      }
       const Schema* schema = sc == summary_.schemas.end() ? nullptr : &sc->second;
       if (!callback(m, ch->second, schema)) break;
     }
@@ -1012,7 +1321,20 @@ Status IndexedReader::readMessages(const ReadMessageOptions& o, const MessageCal
     }
   }
   if (pipeline) pipeline->drain();  // stopped early: let the read-ahead finish before its buffers go
-  return Status::ok();
+  if (lost.empty()) return Status::ok();
+  uint64_t total = 0;
+  std::string ids;
+  for (const auto& kv : lost) {
+    total += kv.second.first;
+    ids += (ids.empty() ? "" : ", ") + std::to_string(kv.first);
+    if (on_problem)
+      on_problem(Status(StatusCode::kMissingRecord,
+                        u64s(kv.second.first) + " message(s) on channel " + std::to_string(kv.first) +
+                            ", which has no Channel record in the file, not delivered (the first at this offset)",
+                        kv.second.second, static_cast<int>(Opcode::kMessage)));
+  }
+  return Status(StatusCode::kMissingRecord, u64s(total) + " message(s) not delivered: no Channel record in the file "
+                                            "for channel(s) " + ids);
 }
 
 Status IndexedReader::readAttachment(const AttachmentIndex& index, Attachment* out) const {

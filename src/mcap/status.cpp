@@ -18,6 +18,8 @@ const char* toString(StatusCode code) {
     case StatusCode::kUnsupported: return "unsupported";
     case StatusCode::kIndexMismatch: return "index mismatch";
     case StatusCode::kInvalidArgument: return "invalid argument";
+    case StatusCode::kMissingRecord: return "missing record";
+    case StatusCode::kSpecViolation: return "spec violation";
   }
   return "unknown";
 }

@@ -22,6 +22,47 @@ Status mismatch(const std::string& what, uint64_t offset, Opcode op) {
   return Status(StatusCode::kIndexMismatch, what, offset, static_cast<int>(op));
 }
 
+// The spec's rules that validate() checks beyond the indexes, by the id it names them with.
+struct SpecRule {
+  const char* id;
+  const char* text;
+};
+constexpr SpecRule kSpecRules[] = {
+    {"statistics-needs-summary-channels",
+     "a Statistics record with channel_message_counts: the summary MUST hold a copy of every Channel record, before "
+     "the Statistics"},
+    {"chunk-index-needs-summary-schemas-channels",
+     "a Schema and Channel record MUST be in the summary for every message in a chunk indexed by a ChunkIndex"},
+    {"summary-grouped-by-opcode", "all records in the summary section MUST be grouped by opcode"},
+    {"channel-before-message", "a Channel record must occur in the file before any message on its channel"},
+    {"message-channel-missing", "a message's channel must have a Channel record in the file"},
+    {"schema-before-channel", "a Schema record must occur in the file before any Channel referring to it"},
+    {"channel-schema-missing", "a channel's non-zero schema_id must have a Schema record in the file"},
+    {"same-id-same-record", "any two Schema (Channel) records sharing an id must be identical"},
+};
+
+Status violation(const std::string& rule, const std::string& what, uint64_t offset, Opcode op) {
+  std::string text;
+  for (const SpecRule& r : kSpecRules)
+    if (rule == r.id) text = r.text;
+  return Status(StatusCode::kSpecViolation, "breaks rule '" + rule + "' (" + text + "): " + what, offset,
+                static_cast<int>(op));
+}
+
+std::string idList(const std::set<uint16_t>& ids) {
+  std::string out;
+  for (uint16_t id : ids) out += (out.empty() ? "" : ", ") + u64s(id);
+  return out;
+}
+
+bool sameSchema(const Schema& a, const Schema& b) {
+  return a.name == b.name && a.encoding == b.encoding && a.data == b.data;
+}
+bool sameChannel(const Channel& a, const Channel& b) {
+  return a.schema_id == b.schema_id && a.topic == b.topic && a.message_encoding == b.message_encoding &&
+         a.metadata == b.metadata;
+}
+
 // Collects what the file really holds, for comparison with its indexes.
 class ValidateVisitor : public StreamVisitor {
  public:
@@ -47,12 +88,34 @@ class ValidateVisitor : public StreamVisitor {
     if (ri.in_summary && !ri.in_chunk) summary_records_.push_back(ri);
   }
   void onSchema(const Schema& s, const RecordInfo& ri) override {
-    if (!ri.in_summary) schemas_.insert(s.id);
+    const auto first = schema_records_.emplace(s.id, s);
+    if (!first.second && !sameSchema(first.first->second, s) && differing_schemas_.insert(s.id).second)
+      problem(violation("same-id-same-record", "Schema " + u64s(s.id) + " differs from the first record with its id",
+                        ri.offset, Opcode::kSchema));
+    if (ri.in_summary) {
+      summary_schemas_.insert(s.id);
+      return;
+    }
+    schemas_.insert(s.id);
   }
   void onChannel(const Channel& c, const RecordInfo& ri) override {
-    if (!ri.in_summary) channels_.insert(c.id);
+    const auto first = channel_records_.emplace(c.id, c);
+    if (!first.second && !sameChannel(first.first->second, c) && differing_channels_.insert(c.id).second)
+      problem(violation("same-id-same-record", "Channel " + u64s(c.id) + " ('" + c.topic +
+                                                   "') differs from the first record with its id",
+                        ri.offset, Opcode::kChannel));
+    if (ri.in_summary) {
+      summary_channels_[c.id] = ri.offset;
+      return;
+    }
+    if (channels_.insert(c.id).second && c.schema_id != 0 && !schemas_.count(c.schema_id))
+      early_channels_.emplace(c.id, ri.offset);
   }
   void onMessage(const Message& m, const RecordInfo& ri) override {
+    if (!channels_.count(m.channel_id)) {
+      auto& e = early_messages_[m.channel_id];
+      if (e.first++ == 0) e.second = ri.offset;
+    }
     ++messages_;
     channel_counts_[m.channel_id]++;
     if (!any_ || m.log_time < start_) start_ = m.log_time;
@@ -98,6 +161,7 @@ class ValidateVisitor : public StreamVisitor {
 
   void compare(const Source& src) {
     for (ChunkFacts& c : chunks_) checkMessageIndexes(c);
+    checkReferences();
     if (has_footer_ && footer_.summary_start != 0) checkSummary(src);
   }
 
@@ -142,6 +206,90 @@ class ValidateVisitor : public StreamVisitor {
                          kv.second.first, Opcode::kMessageIndex));
   }
 
+  // Every message's channel and every channel's schema are in the file, before their first use.
+  void checkReferences() {
+    for (const auto& kv : early_messages_) {
+      const std::string what = u64s(kv.second.first) + " message(s) on channel " + u64s(kv.first);
+      if (channels_.count(kv.first))
+        problem(violation("channel-before-message", what + " come before its Channel record", kv.second.second,
+                          Opcode::kMessage));
+      else
+        problem(violation("message-channel-missing", what + ", which has no Channel record in the file",
+                          kv.second.second, Opcode::kMessage));
+    }
+    for (const auto& kv : early_channels_) {
+      const Channel& c = channel_records_.at(kv.first);
+      const std::string what = "channel " + u64s(c.id) + " ('" + c.topic + "') refers to schema " + u64s(c.schema_id);
+      if (schemas_.count(c.schema_id))
+        problem(violation("schema-before-channel", what + ", whose Schema record comes later", kv.second,
+                          Opcode::kChannel));
+      else
+        problem(violation("channel-schema-missing", what + ", which is not in the file", kv.second,
+                          Opcode::kChannel));
+    }
+  }
+
+  // The summary's own rules: grouping, and the Schema/Channel copies that Statistics and ChunkIndex records need.
+  void checkSummaryRules(bool has_stats, const Statistics& stats, uint64_t stats_offset,
+                         const std::set<uint64_t>& indexed_chunks) {
+    uint8_t previous = 0;
+    std::set<uint8_t> seen;
+    for (const RecordInfo& ri : summary_records_) {
+      if (ri.opcode == static_cast<uint8_t>(Opcode::kFooter) || ri.opcode == static_cast<uint8_t>(Opcode::kDataEnd) ||
+          ri.opcode == static_cast<uint8_t>(Opcode::kSummaryOffset) || ri.opcode > static_cast<uint8_t>(Opcode::kDataEnd))
+        continue;  // unknown and private records may sit between the groups
+      if (ri.opcode != previous && !seen.insert(ri.opcode).second) {
+        problem(violation("summary-grouped-by-opcode",
+                          opcodeName(ri.opcode) + " record after records of another opcode, apart from its group",
+                          ri.offset, static_cast<Opcode>(ri.opcode)));
+        break;
+      }
+      previous = ri.opcode;
+    }
+    if (has_stats && !stats.channel_message_counts.empty()) {
+      std::set<uint16_t> missing, late;
+      auto need = [&](uint16_t id) {
+        const auto it = summary_channels_.find(id);
+        if (it == summary_channels_.end()) missing.insert(id);
+        else if (it->second > stats_offset) late.insert(id);
+      };
+      for (uint16_t id : channels_) need(id);
+      for (const auto& kv : stats.channel_message_counts) need(kv.first);
+      if (!missing.empty())
+        problem(violation("statistics-needs-summary-channels",
+                          "channel(s) " + idList(missing) + " are not in the summary", stats_offset,
+                          Opcode::kStatistics));
+      if (!late.empty())
+        problem(violation("statistics-needs-summary-channels",
+                          "channel(s) " + idList(late) + " come after the Statistics record", stats_offset,
+                          Opcode::kStatistics));
+    }
+    std::set<uint16_t> no_channel, no_schema;
+    uint64_t first_chunk = 0;
+    for (const ChunkFacts& c : chunks_) {
+      if (!indexed_chunks.count(c.offset)) continue;
+      for (const auto& kv : c.messages) {
+        const size_t before = no_channel.size() + no_schema.size();
+        if (!summary_channels_.count(kv.first)) {
+          no_channel.insert(kv.first);
+        } else {
+          const auto ch = channel_records_.find(kv.first);
+          if (ch != channel_records_.end() && ch->second.schema_id != 0 &&
+              !summary_schemas_.count(ch->second.schema_id))
+            no_schema.insert(ch->second.schema_id);
+        }
+        if (before == 0 && no_channel.size() + no_schema.size() > 0) first_chunk = c.offset;
+      }
+    }
+    if (!no_channel.empty() || !no_schema.empty())
+      problem(violation("chunk-index-needs-summary-schemas-channels",
+                        (no_channel.empty() ? std::string() : "channel(s) " + idList(no_channel)) +
+                            (!no_channel.empty() && !no_schema.empty() ? " and " : "") +
+                            (no_schema.empty() ? std::string() : "schema(s) " + idList(no_schema)) +
+                            " of messages in indexed chunks are not in the summary (first chunk at this offset)",
+                        first_chunk, Opcode::kChunk));
+  }
+
   void checkSummary(const Source& src) {
     const uint8_t* d = src.data();
     // Summary CRC.
@@ -159,6 +307,7 @@ class ValidateVisitor : public StreamVisitor {
     }
     Statistics stats;
     bool has_stats = false;
+    uint64_t stats_offset = 0;
     std::map<uint64_t, const ChunkFacts*> chunk_at;
     for (const ChunkFacts& c : chunks_) chunk_at[c.offset] = &c;
     std::set<uint64_t> indexed_chunks, indexed_attachments, indexed_metadata;
@@ -172,6 +321,7 @@ class ValidateVisitor : public StreamVisitor {
       else g->second.second = rec_end;
       if (op == Opcode::kStatistics) {
         has_stats = parseStatistics(ri.content, ri.length, &stats).isOk();
+        stats_offset = ri.offset;
       } else if (op == Opcode::kChunkIndex) {
         ChunkIndex ci;
         if (!parseChunkIndex(ri.content, ri.length, &ci)) continue;
@@ -232,6 +382,7 @@ class ValidateVisitor : public StreamVisitor {
       for (const ChunkFacts& c : chunks_)
         if (!indexed_chunks.count(c.offset))
           problem(mismatch("chunk has no ChunkIndex", c.offset, Opcode::kChunk));
+    checkSummaryRules(has_stats, stats, stats_offset, indexed_chunks);
     if (has_stats) {
       std::string diff;
       if (stats.message_count != messages_)
@@ -257,7 +408,14 @@ class ValidateVisitor : public StreamVisitor {
   ChunkFacts* current_ = nullptr;
   std::map<uint64_t, uint8_t> records_;
   std::vector<RecordInfo> summary_records_;
-  std::set<uint16_t> schemas_, channels_;
+  std::set<uint16_t> schemas_, channels_;  // ids with a record in the data section
+  std::set<uint16_t> summary_schemas_;
+  std::map<uint16_t, uint64_t> summary_channels_;  // id -> offset of its summary copy
+  std::map<uint16_t, Schema> schema_records_;      // the first record of each id (data or summary)
+  std::map<uint16_t, Channel> channel_records_;
+  std::set<uint16_t> differing_schemas_, differing_channels_;
+  std::map<uint16_t, std::pair<uint64_t, uint64_t>> early_messages_;  // channel -> messages before it, first offset
+  std::map<uint16_t, uint64_t> early_channels_;  // channel -> its offset, when its schema was not seen before it
   std::map<uint16_t, uint64_t> channel_counts_;
   std::map<uint64_t, std::pair<uint64_t, std::string>> attachments_, metadata_;
   std::vector<std::pair<uint64_t, SummaryOffset>> offsets_;
@@ -327,18 +485,55 @@ class RewriteVisitor : public StreamVisitor {
     if (!st) return fail(st);
     channel_ids_.insert(c.id);
     r_->channels++;
+    // Messages that came before their channel's record go out now.
+    for (auto it = waiting_.begin(); it != waiting_.end();) {
+      if (it->message.channel_id != c.id) {
+        ++it;
+        continue;
+      }
+      it->message.data = it->data.data();
+      write(it->message, it->offset);
+      waiting_bytes_ -= it->data.size();
+      it = waiting_.erase(it);
+    }
   }
   void onMessage(const Message& m, const RecordInfo& ri) override {
     if (!channel_ids_.count(m.channel_id)) {
-      problem(Status(StatusCode::kInvalidRecord, "message on unknown channel " + u64s(m.channel_id) + " dropped",
+      // Its Channel record may come later (the spec wants it before; some files break that): keep it until then.
+      if (waiting_bytes_ + m.data_size <= kMaxWaitingBytes) {
+        waiting_.push_back(Waiting{m, ByteArray(m.data, m.data + m.data_size), ri.offset});
+        waiting_bytes_ += m.data_size;
+        return;
+      }
+      problem(Status(StatusCode::kInvalidRecord,
+                     "message on unknown channel " + u64s(m.channel_id) + " dropped (too many waiting for channels)",
                      ri.offset, static_cast<int>(Opcode::kMessage)));
       r_->messages_lost++;
       return;
     }
+    write(m, ri.offset);
+  }
+  /// After the last record: messages whose channel never came are lost.
+  void finish() {
+    std::map<uint16_t, std::pair<uint64_t, uint64_t>> lost;  // channel -> messages, first offset
+    for (const Waiting& w : waiting_) {
+      auto& l = lost[w.message.channel_id];
+      if (l.first++ == 0) l.second = w.offset;
+    }
+    for (const auto& kv : lost) {
+      problem(Status(StatusCode::kMissingRecord,
+                     u64s(kv.second.first) + " message(s) on channel " + u64s(kv.first) +
+                         ", which has no Channel record in the file, dropped (the first at this offset)",
+                     kv.second.second, static_cast<int>(Opcode::kMessage)));
+      r_->messages_lost += kv.second.first;
+    }
+    waiting_.clear();
+  }
+  void write(const Message& m, uint64_t offset) {
     Status st = w_->write(m);
     if (!st) return fail(st);
     r_->messages_kept++;
-    if (progress_ && (r_->messages_kept & 0x3FFF) == 0) progress_(ri.offset, src_.size());
+    if (progress_ && (r_->messages_kept & 0x3FFF) == 0) progress_(offset, src_.size());
   }
   void onChunk(const Chunk&, const RecordInfo& ri) override {
     last_chunk_ = ri.offset;
@@ -374,6 +569,14 @@ class RewriteVisitor : public StreamVisitor {
   const Source& src_;
   std::function<void(uint64_t, uint64_t)> progress_;
   std::set<uint16_t> schema_ids_, channel_ids_;
+  struct Waiting {
+    Message message;
+    ByteArray data;
+    uint64_t offset;
+  };
+  static constexpr uint64_t kMaxWaitingBytes = 64ull << 20;
+  std::list<Waiting> waiting_;  // messages before their channel's record
+  uint64_t waiting_bytes_ = 0;
   uint64_t last_chunk_ = 0;
   bool last_chunk_lost_ = false;
 };
@@ -406,6 +609,7 @@ Status rewrite(const Source& source, const std::string& out_path, const WriterOp
   if (!s) return s;
   RewriteVisitor v(&w, report, source, progress);
   const StreamResult res = readStream(source, v, StreamOptions{});
+  v.finish();
   if (!v.error.isOk()) return v.error;
   report->stop = res.status;
   report->stopped_at = res.end_offset;
@@ -416,6 +620,61 @@ Status rewrite(const Source& source, const std::string& out_path, const WriterOp
   s = w.close();
   if (progress) progress(source.size(), source.size());
   return s;
+}
+
+Status writeWithPartialSummary(const Source& source, const std::set<uint8_t>& drop, Sink* out) {
+  const uint8_t* d = source.data();
+  const uint64_t n = source.size();
+  constexpr uint64_t kFooterSize = kRecordPrefix + 20;
+  Footer footer;
+  if (n < 16 + kFooterSize || d[n - 8 - kFooterSize] != static_cast<uint8_t>(Opcode::kFooter) ||
+      !parseFooter(d + n - 8 - kFooterSize + kRecordPrefix, 20, &footer) || footer.summary_start == 0 ||
+      footer.summary_start > n - 8 - kFooterSize)
+    return Status(StatusCode::kInvalidRecord, "no intact footer and summary to rewrite");
+  const uint64_t summary_end =
+      footer.summary_offset_start != 0 && footer.summary_offset_start >= footer.summary_start &&
+              footer.summary_offset_start <= n - 8 - kFooterSize
+          ? footer.summary_offset_start
+          : n - 8 - kFooterSize;
+  // The data section goes out as it is; `buf` holds the new summary, positions relative to summary_start.
+  const uint64_t base = footer.summary_start;
+  Status s = out->write(d, base);
+  if (!s) return s;
+  std::vector<uint8_t> buf;
+  std::vector<SummaryOffset> groups;
+  for (uint64_t pos = footer.summary_start; pos + kRecordPrefix <= summary_end;) {
+    const uint8_t op = d[pos];
+    uint64_t len;
+    std::memcpy(&len, d + pos + 1, 8);
+    if (len > summary_end - pos - kRecordPrefix) return Status(StatusCode::kInvalidRecord, "summary record cut", pos, op);
+    if (!drop.count(op) && op != static_cast<uint8_t>(Opcode::kSummaryOffset)) {
+      if (groups.empty() || groups.back().group_opcode != op) groups.push_back(SummaryOffset{op, base + buf.size(), 0});
+      buf.insert(buf.end(), d + pos, d + pos + kRecordPrefix + len);
+      groups.back().group_length = base + buf.size() - groups.back().group_start;
+    }
+    pos += kRecordPrefix + len;
+  }
+  Footer f;
+  f.summary_start = groups.empty() ? 0 : base;
+  RecordBuilder b(&buf);
+  if (!groups.empty() && !drop.count(static_cast<uint8_t>(Opcode::kSummaryOffset))) {
+    f.summary_offset_start = base + buf.size();
+    for (const SummaryOffset& g : groups) b.summaryOffset(g);
+  }
+  // The summary CRC covers the summary up to the footer's summary_offset_start field.
+  if (f.summary_start != 0) {
+    std::vector<uint8_t> prefix;
+    RecordBuilder p(&prefix);
+    p.u8(static_cast<uint8_t>(Opcode::kFooter));
+    p.u64(20);
+    p.u64(f.summary_start);
+    p.u64(f.summary_offset_start);
+    f.summary_crc = crc32(crc32(0, buf.data(), buf.size()), prefix.data(), prefix.size());
+  }
+  b.footer(f);
+  buf.insert(buf.end(), kMagic, kMagic + sizeof(kMagic));
+  s = out->write(buf.data(), buf.size());
+  return s ? out->finish() : s;
 }
 
 }  // namespace mcap

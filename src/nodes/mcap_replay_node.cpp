@@ -152,17 +152,19 @@ class McapReplayNode {
             return true;
           },
           [&](const mcap::Status& p) { ROS_WARN("mcap_replay: %s", p.describe(o_.file).c_str()); });
-      if (!s) ROS_ERROR("mcap_replay: %s", s.describe(o_.file).c_str());
+      readFailed(s);
     } while (o_.loop && ros::ok());
     ROS_INFO("mcap_replay: done (%lu messages published)", static_cast<unsigned long>(published_));
   }
 
-  /// Plays until the end (or forever with ~loop); returns when done or on shutdown.
-  void run() {
+  /// Plays until the end (or forever with ~loop); returns when done or on shutdown. False when the file could not
+  /// be replayed completely (e.g. messages whose channel has no Channel record in the file).
+  bool run() {
     // Give subscribers time to connect to the publishers advertised in open().
     if (o_.delay > 0) ros::WallDuration(o_.delay).sleep();
-    if (recording_mode_) return runRecording();
-    runChannels();
+    if (recording_mode_) runRecording();
+    else runChannels();
+    return complete_;
   }
 
   void runChannels() {
@@ -183,12 +185,19 @@ class McapReplayNode {
             return true;
           },
           [&](const mcap::Status& p) { ROS_WARN("mcap_replay: %s", p.describe(o_.file).c_str()); });
-      if (!s) ROS_ERROR("mcap_replay: %s", s.describe(o_.file).c_str());
+      readFailed(s);
     } while (o_.loop && ros::ok());
     ROS_INFO("mcap_replay: done (%lu messages published)", static_cast<unsigned long>(published_));
   }
 
  private:
+  // A pass that did not deliver everything: said in the log, and the node exits with status 1.
+  void readFailed(const mcap::Status& s) {
+    if (s) return;
+    ROS_ERROR("mcap_replay: %s", s.describe(o_.file).c_str());
+    complete_ = false;
+  }
+
   // Paces messages by their log time at ~rate, publishing /clock while waiting; pause and step hold time.
   class Pacer {
    public:
@@ -301,6 +310,7 @@ class McapReplayNode {
   uint64_t published_ = 0;
   uint64_t last_clock_ = 0;
   bool restarted_ = false;  ///< a new loop pass: /clock jumps back to the start once
+  bool complete_ = true;    ///< every pass delivered every message
   // Recording mode.
   bool recording_mode_ = false;
   recording::RecordingProfile profile_;
@@ -345,6 +355,5 @@ int main(int argc, char** argv) {
   if (!node.open()) return 1;
   ros::AsyncSpinner spinner(1);  // services while playing
   spinner.start();
-  node.run();
-  return 0;
+  return node.run() ? 0 : 1;
 }

@@ -622,6 +622,8 @@ Status RecordingReader::read(const ReadOptions& options, const SampleCallback& o
     if (!on_sample(s)) stopped = true;
   };
 
+  Status not_delivered;  // kMissingRecord from a pass: reported at the end
+
   // 1. The calibrations in force at `start`.
   if (options.start > 0 && options.calibrations_before_start) {
     std::set<std::string> calib_topics;
@@ -649,7 +651,9 @@ Status RecordingReader::read(const ReadOptions& options, const SampleCallback& o
             return true;
           },
           report);
-      if (!s.isOk()) return s;
+      // Messages without a Channel record were reported; the rest of the read goes on.
+      if (s.code == StatusCode::kMissingRecord) not_delivered = s;
+      else if (!s.isOk()) return s;
       std::vector<const Pending*> order;
       for (const auto& kv : last) order.push_back(&kv.second);
       std::stable_sort(order.begin(), order.end(),
@@ -771,7 +775,7 @@ Status RecordingReader::read(const ReadOptions& options, const SampleCallback& o
     resolveBefore(0, true);
     flush();
   }
-  return s;
+  return s.isOk() ? not_delivered : s;
 }
 
 }  // namespace recording

@@ -55,7 +55,8 @@ FrameTransform -> tf2_msgs/TFMessage (/tf_static latched), LocationFix -> sensor
 RawAudio -> uni_nav/RawAudio, IMU (JSON or protobuf) -> sensor_msgs/Imu, in protobuf or JSON encoding. Channels
 without a conversion are skipped and listed at the end. Damaged inputs (truncated, bad CRC) convert every complete
 message; what was lost is reported. The bag is written as OUT.bag.partial and renamed when complete.
-Exit status: 0 ok (also for a damaged input that converted), 1 failure, 2 input unreadable, 64 usage.
+Exit status: 0 ok (also for a damaged input that converted), 1 failure, or messages that could not be delivered
+(their channel has no Channel record in the input: the bag holds every other message), 2 input unreadable, 64 usage.
 )";
 
 bool parseTime(const std::string& s, uint64_t* t) {
@@ -251,6 +252,18 @@ int main(int argc, char** argv) {
   uint64_t written = 0;
   std::vector<Status> problems;
   std::string failure;
+  // Reading errors: a message that could not be delivered (no Channel record) still gives a bag, but exit status 1.
+  Status read_error, not_delivered;
+  auto keep_error = [&](const Status& r) {
+    if (r.code == mcap::StatusCode::kMissingRecord) {
+      if (not_delivered.isOk()) not_delivered = r;
+    } else if (!r.isOk() && read_error.isOk()) {
+      read_error = r;
+    }
+  };
+  // Messages on a channel without a Channel record (known from the summary) cannot convert, whatever is read.
+  for (const Status& p : sum.problems)
+    if (p.code == mcap::StatusCode::kMissingRecord) keep_error(p);
   topic_tools::ShapeShifter shape;
   auto progress = [&](uint64_t log_time, int pass) {
     if (quiet || t1 <= t0) return;
@@ -319,6 +332,7 @@ int main(int argc, char** argv) {
     } catch (const std::exception& e) {
       failure = std::string("writing the bag failed: ") + e.what();
     }
+    keep_error(s);
     for (const auto& k : rec.skippedChannels())
       if (!converters.count(k.channel_id) && !stream_channels.count(k.channel_id) &&
           k.reason.find("no stream") == std::string::npos)
@@ -353,6 +367,7 @@ int main(int argc, char** argv) {
           return true;
         },
         [&](const Status& p) { problems.push_back(p); });
+    keep_error(s);
   }
   if (!quiet && tty) std::fprintf(stderr, "\n");
   try {
@@ -360,8 +375,8 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     failure = std::string("closing the bag failed: ") + e.what();
   }
-  if (!failure.empty() || !s) {
-    std::fprintf(stderr, "mcap_to_bag: %s\n", failure.empty() ? s.describe(in).c_str() : failure.c_str());
+  if (!failure.empty() || !read_error.isOk()) {
+    std::fprintf(stderr, "mcap_to_bag: %s\n", failure.empty() ? read_error.describe(in).c_str() : failure.c_str());
     std::remove(partial.c_str());
     return 1;
   }
@@ -396,6 +411,10 @@ int main(int argc, char** argv) {
     std::printf("input damage:\n");
     if (!sum.scan_status.isOk()) std::printf("  %s\n", sum.scan_status.describe(in).c_str());
     for (const auto& p : problems) std::printf("  %s\n", p.describe(in).c_str());
+  }
+  if (!not_delivered.isOk()) {
+    std::fprintf(stderr, "mcap_to_bag: %s (the bag holds every other message)\n", not_delivered.describe(in).c_str());
+    return 1;
   }
   return 0;
 }

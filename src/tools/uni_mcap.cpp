@@ -36,13 +36,17 @@ usage: uni_mcap <command> [options]
 commands:
   info FILE [--json]
         duration, start/end, per-channel counts, rates, encodings and schemas, chunk compression and ratio,
-        attachments, metadata; says whether the summary was read or rebuilt by scanning a damaged file
+        attachments, metadata; says whether the summary was read or rebuilt by scanning a damaged file, and
+        which groups a partial summary lacked (rebuilt from the data section)
   cat FILE [--topics T1,T2] [--start TIME] [--end TIME] [--limit N] [--raw]
         messages in log-time order as JSON lines: topic, sequence, log_time, publish_time, schema and the decoded
         message (protobuf, json, ros1); --raw prints the bytes as base64 instead of decoding.
-        TIME: seconds (12.5, 1700000000.25) or nanoseconds with an "ns" suffix; --start inclusive, --end exclusive
+        TIME: seconds (12.5, 1700000000.25) or nanoseconds with an "ns" suffix; --start inclusive, --end exclusive.
+        exit status 1 when messages could not be delivered (their channel has no Channel record in the file)
   validate FILE [--quiet]
-        checks every CRC, every index against the content and the statistics against the counts.
+        checks every CRC, every index against the content, the statistics against the counts, and the summary
+        against the data section and the spec's rules (named in the problems: e.g. chunk indexes whose messages'
+        channels are not in the summary, a message without a Channel record).
         exit status: 0 ok, 1 damaged (problems listed), 2 unreadable (not MCAP, no header, cannot open)
   recover IN OUT [--compression zstd|lz4|none] [--chunk-size BYTES]
         rewrites a damaged or truncated file as a valid indexed file, keeping every complete record;
@@ -205,6 +209,7 @@ int cmdInfo(const Args& a) {
     j["profile"] = sum.header.profile;
     j["library"] = sum.header.library;
     j["summary"] = sum.has_summary_section ? "read" : "rebuilt by scanning";
+    if (sum.has_summary_section) j["rebuilt_from_data"] = sum.rebuilt;
     if (!sum.scan_status.isOk()) j["damage"] = sum.scan_status.describe(path);
     j["messages"] = st.message_count;
     j["start_ns"] = st.message_start_time;
@@ -245,7 +250,10 @@ int cmdInfo(const Args& a) {
   std::printf("file:        %s (%s)\n", path.c_str(), humanBytes(static_cast<double>(src->size())).c_str());
   std::printf("profile:     %s\n", sum.header.profile.empty() ? "(none)" : sum.header.profile.c_str());
   std::printf("library:     %s\n", sum.header.library.c_str());
-  std::printf("summary:     %s\n", sum.has_summary_section ? "read from the file" : "rebuilt by scanning the file");
+  std::string rebuilt;
+  for (const auto& g : sum.rebuilt) rebuilt += (rebuilt.empty() ? "" : ", ") + g;
+  std::printf("summary:     %s%s%s\n", sum.has_summary_section ? "read from the file" : "rebuilt by scanning the file",
+              rebuilt.empty() ? "" : "; rebuilt from the data section: ", rebuilt.c_str());
   if (!sum.scan_status.isOk()) std::printf("damage:      %s\n", sum.scan_status.describe().c_str());
   std::printf("messages:    %" PRIu64 "\n", st.message_count);
   std::printf("duration:    %.3f s\n", duration);
@@ -379,6 +387,7 @@ int cmdCat(const Args& a) {
     std::fprintf(stderr, "uni_mcap cat: %zu problem(s):\n", problems.size());
     printProblems(path, problems);
   }
+  if (!s) std::fprintf(stderr, "uni_mcap cat: %s\n", s.describe(path).c_str());
   return s ? kExitOk : kExitFailure;
 }
 

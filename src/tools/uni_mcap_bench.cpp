@@ -9,6 +9,8 @@
 #include <functional>
 #include <memory>
 #include <random>
+#include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,7 @@
 
 #include "uni_nav/mcap/compression.h"
 #include "uni_nav/mcap/reader.h"
+#include "uni_nav/mcap/tools.h"
 #include "uni_nav/mcap/wire.h"
 #include "uni_nav/mcap/writer.h"
 
@@ -30,10 +33,15 @@ usage:
       writes a phone-like recording of about N MB (default 600): JPEG-like RGB 1280x720 at 30 Hz (incompressible
       bytes of 90-160 KB), depth 256x192 32FC1 at 30 Hz (smooth surfaces + noise), confidence mono8 at 30 Hz,
       poses 30 Hz, IMU 100 Hz, GPS 1 Hz; zstd chunks of 4 MiB by default
-  uni_mcap_bench read FILE [--repeat N]
+  uni_mcap_bench read FILE [--repeat N] [--also FILE2]
       reads every message N times (default 5) with: the indexed reader (CRC on and off), the streaming reader, and
       raw zstd decompression of every chunk (the limit); prints per-run times, medians, MB/s of uncompressed chunk
-      bytes, messages/s, and ratios against the raw-zstd baseline measured in the same run
+      bytes, messages/s, and ratios against the raw-zstd baseline measured in the same run.
+      --also FILE2: also open + read FILE and FILE2 with a fresh indexed reader each run (FILE2: the same data with a
+      partial summary, see `partial`), and print FILE2's extra cost
+  uni_mcap_bench partial IN OUT [--drop GROUPS]
+      copies IN with a partial summary: without the groups in GROUPS (comma-separated opcode names, default
+      ChunkIndex; e.g. ChunkIndex,Channel,Schema,Statistics)
 )";
 
 double seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
@@ -117,7 +125,36 @@ int generate(const std::string& path, double mb, const std::string& compression,
   return 0;
 }
 
-int readBench(const std::string& path, int repeat) {
+int partial(const std::string& in, const std::string& out, const std::string& groups) {
+  std::unique_ptr<FileSource> src;
+  Status s = FileSource::open(in, &src);
+  std::set<uint8_t> drop;
+  std::stringstream ss(groups);
+  for (std::string g; std::getline(ss, g, ',');) {
+    bool found = false;
+    for (int op = 1; op <= 0x0F; ++op)
+      if (opcodeName(static_cast<uint8_t>(op)) == g) {
+        drop.insert(static_cast<uint8_t>(op));
+        found = true;
+      }
+    if (!found) {
+      std::fprintf(stderr, "unknown group '%s' (opcode names: ChunkIndex, Channel, Schema, Statistics, ...)\n",
+                   g.c_str());
+      return 64;
+    }
+  }
+  std::unique_ptr<FileSink> sink;
+  if (s) s = FileSink::open(out, &sink);
+  if (s) s = writeWithPartialSummary(*src, drop, sink.get());
+  if (!s) {
+    std::fprintf(stderr, "%s\n", s.describe().c_str());
+    return 1;
+  }
+  std::printf("wrote %s without %s in its summary\n", out.c_str(), groups.c_str());
+  return 0;
+}
+
+int readBench(const std::string& path, int repeat, const std::string& also) {
   std::unique_ptr<FileSource> src;
   Status s = FileSource::open(path, &src);
   if (!s) {
@@ -204,6 +241,32 @@ int readBench(const std::string& path, int repeat) {
                         return v.n;
                       },
                       {}});
+  // Open + read with a fresh reader: what a tool pays per file (the summary's walk, rebuilding what it lacks).
+  std::unique_ptr<FileSource> also_src;
+  auto open_and_read = [&](const Source* file) {
+    return [&, file] {
+      IndexedReader fresh;
+      uint64_t n = 0;
+      if (!fresh.open(*file)) return n;
+      (void)fresh.readMessages(ReadMessageOptions{}, [&](const Message&, const Channel&, const Schema*) {
+        ++n;
+        return true;
+      });
+      return n;
+    };
+  };
+  size_t also_at = 0;
+  if (!also.empty()) {
+    s = FileSource::open(also, &also_src);
+    if (!s) {
+      std::fprintf(stderr, "%s\n", s.describe().c_str());
+      return 1;
+    }
+    for (uint64_t i = 0; i < also_src->size(); i += 4096) sink += also_src->data()[i];
+    variants.push_back({"uni_nav open + read, this file", open_and_read(src.get()), {}});
+    also_at = variants.size();
+    variants.push_back({"uni_nav open + read, --also file", open_and_read(also_src.get()), {}});
+  }
   for (int i = 0; i < repeat; ++i) {
     for (auto& v : variants) {
       const auto a = std::chrono::steady_clock::now();
@@ -228,6 +291,11 @@ int readBench(const std::string& path, int repeat) {
     for (double t : v.times) std::printf(" %.4f", t);
   }
   std::printf("\nuncompressed_bytes=%" PRIu64 " messages=%" PRIu64 "\n", uncompressed, messages);
+  if (also_at) {
+    const double a = median(variants[also_at - 1].times), b = median(variants[also_at].times);
+    std::printf("--also %s: open + read %.4f s vs %.4f s: %+.1f%% (%+.4f s)\n", also.c_str(), b, a,
+                100.0 * (b - a) / a, b - a);
+  }
   (void)sink;
   return 0;
 }
@@ -242,11 +310,22 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1], path = argv[2];
   double mb = 600;
   int repeat = 5;
-  std::string compression = "zstd";
+  std::string compression = "zstd", also, drop = "ChunkIndex", out;
+  int first_option = 3;
+  if (cmd == "partial") {
+    if (argc < 4) {
+      std::fputs(kUsage, stderr);
+      return 64;
+    }
+    out = argv[3];
+    first_option = 4;
+  }
   uint64_t chunk_size = 4u << 20;
-  for (int i = 3; i + 1 < argc; i += 2) {
-    const std::string k = argv[i], v = argv[i + 1];
+  for (int i = first_option; i < argc; i += 2) {
+    const std::string k = argv[i], v = i + 1 < argc ? argv[i + 1] : "";
     if (k == "--mb") mb = std::atof(v.c_str());
+    else if (k == "--also") also = v;
+    else if (k == "--drop") drop = v;
     else if (k == "--repeat") repeat = std::max(1, std::atoi(v.c_str()));
     else if (k == "--compression") compression = v == "none" ? "" : v;
     else if (k == "--chunk-size") chunk_size = std::strtoull(v.c_str(), nullptr, 10);
@@ -256,7 +335,8 @@ int main(int argc, char** argv) {
     }
   }
   if (cmd == "generate") return generate(path, mb, compression, chunk_size);
-  if (cmd == "read") return readBench(path, repeat);
+  if (cmd == "read") return readBench(path, repeat, also);
+  if (cmd == "partial") return partial(path, out, drop);
   std::fputs(kUsage, stderr);
   return 64;
 }

@@ -84,6 +84,9 @@ struct MessageLocation {
   uint16_t channel_id = 0;
 };
 
+/// What the reader knows about the file. With a summary section, every group of it (schemas, channels, statistics,
+/// chunk / attachment / metadata indexes) is an index, not the truth: a group the summary lacks, or holds only in
+/// part, is rebuilt from the data section (see IndexedReader::summary()).
 struct Summary {
   Header header;
   std::map<uint16_t, Schema> schemas;
@@ -96,7 +99,14 @@ struct Summary {
   std::vector<MessageLocation> unchunked_messages;  ///< messages outside chunks (found by a scan)
   bool has_summary_section = false;  ///< false: everything above was rebuilt by scanning the file
   Status scan_status;                ///< when scanned: why the scan stopped (ok = complete file)
-  std::vector<Status> problems;      ///< problems met while opening
+  /// Problems met while opening and completing the summary (a summary group that disagrees with the data section,
+  /// a damaged chunk met while rebuilding).
+  std::vector<Status> problems;
+  /// Opcodes of the records in the file's summary section (Schema, Channel, Statistics, ChunkIndex, ...).
+  std::set<uint8_t> summary_opcodes;
+  /// The groups that were rebuilt from the data section because the summary lacks them or holds them only in part:
+  /// "schemas", "channels", "statistics", "chunk indexes", "attachment indexes", "metadata indexes".
+  std::vector<std::string> rebuilt;
 };
 
 struct ReadMessageOptions {
@@ -116,14 +126,27 @@ class IndexedReader {
   /// Reads the header, footer and summary. Files without a summary, with a damaged one, or truncated are scanned
   /// forward instead (every complete record counts). Fails only when the file is not MCAP at all.
   Status open(const Source& source, const StreamOptions& scan_options = {});
-  const Summary& summary() const { return summary_; }
+  /// The summary, complete. On the first call, the top-level records outside the indexed chunks are walked (cheap:
+  /// headers only, the indexed chunks are jumped over): chunks missing from the chunk index, messages outside
+  /// chunks, attachments and metadata missing from their indexes (or indexes that point elsewhere) are found.
+  /// When schemas, channels or statistics are absent from the summary (or disagree with its statistics), one pass
+  /// over the data section, chunks included, rebuilds them. Each happens once per open(). A file with a complete
+  /// summary costs only the walk. Messages counted on a channel without a Channel record anywhere are reported in
+  /// `problems` (kMissingRecord). Not thread-safe (neither is the rest of the reader).
+  const Summary& summary() const;
 
   /// Return false from the callback to stop early.
   using MessageCallback = std::function<bool(const Message&, const Channel&, const Schema*)>;
   /// Messages in log-time order (ties: file order). Decompresses only chunks that overlap the range and hold a
   /// wanted channel; memory is bounded by the chunks overlapping one another in time (one chunk for files whose
-  /// chunks do not overlap), plus one chunk read ahead per worker (see read_ahead). Damaged chunks are skipped and reported through
-  /// `on_problem`. The callback runs on the calling thread.
+  /// chunks do not overlap), plus one chunk read ahead per worker (see read_ahead). Damaged chunks are skipped and
+  /// reported through `on_problem`. The callback runs on the calling thread.
+  /// Chunks and messages the summary does not index are read too (the walk of summary()). A message whose channel
+  /// is not in the summary gets its Channel (and Schema) record from the data section: from the chunks being read,
+  /// else from one pass over the data section. A message whose channel has no Channel record anywhere in the file
+  /// cannot be delivered: it is reported through `on_problem` (one problem per channel, with the count) and the
+  /// call returns kMissingRecord after delivering every other message. A channel whose schema is not in the file
+  /// is reported once; its messages are delivered with a null schema.
   Status readMessages(const ReadMessageOptions& options, const MessageCallback& callback,
                       const std::function<void(const Status&)>& on_problem = {});
 
@@ -134,12 +157,20 @@ class IndexedReader {
   uint64_t peakChunkBytes() const { return peak_chunk_bytes_; }
 
  private:
+  enum Group { kSchemas, kChannels, kStatistics, kChunkIndexes, kAttachmentIndexes, kMetadataIndexes, kGroups };
   Status readSummarySection(uint64_t summary_start, uint64_t summary_end);
+  void judgeSummary();      // which groups the summary holds completely
   void scan(const StreamOptions& options);
-  void scanUnchunkedMessages();
+  void walk() const;        // top-level records outside the indexed chunks (once)
+  bool walkOnce(bool jump) const;
+  void rebuildFromData() const;  // schemas, channels, statistics from the whole data section (once)
 
   const Source* source_ = nullptr;
-  Summary summary_;
+  mutable Summary summary_;
+  mutable bool known_[kGroups] = {};  ///< the group is complete (read from the summary, or rebuilt)
+  mutable bool walked_ = false, rebuilt_ = false, completed_ = false;
+  uint64_t data_end_ = 0;  ///< where the data section ends (the summary's start)
+  StreamOptions scan_options_;
   uint64_t peak_chunk_bytes_ = 0;
   uint64_t max_chunk_size_ = uint64_t{1} << 31;
 };

@@ -18,6 +18,8 @@ enum class StatusCode {
   kUnsupported,       ///< e.g. an unknown chunk compression
   kIndexMismatch,     ///< an index or statistics record disagrees with the content
   kInvalidArgument,
+  kMissingRecord,     ///< a record the content refers to is nowhere in the file (a message's Channel, a Schema)
+  kSpecViolation,     ///< the file breaks a rule of the MCAP specification (the message names the rule)
 };
 
 const char* toString(StatusCode code);

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,13 @@ struct RewriteReport {
 /// (through `<out_path>.partial`). Used by `recover` (damaged input) and `compress` (other chunk compression/size).
 Status rewrite(const Source& source, const std::string& out_path, const WriterOptions& options,
                RewriteReport* report, const std::function<void(uint64_t done, uint64_t total)>& progress = {});
+
+/// Writes a copy of `source` whose summary lacks the record groups with the given opcodes (ChunkIndex, Channel,
+/// Statistics, ...): what a writer that closes a file with a partial summary leaves. The data section is copied byte
+/// for byte, the other summary records in their order; Summary Offset records are written for the groups kept (none
+/// when `drop` holds kSummaryOffset); without any summary record left, summary_start is 0. For tests and benchmarks.
+/// Fails (kInvalidRecord) when `source` has no intact footer and summary.
+Status writeWithPartialSummary(const Source& source, const std::set<uint8_t>& drop, Sink* out);
 
 }  // namespace mcap
 }  // namespace uni_nav

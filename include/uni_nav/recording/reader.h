@@ -196,7 +196,9 @@ class RecordingReader {
   /// Problems (an undecodable message, a message of the wrong shape, a bad CRC chunk, a pose in another frame)
   /// go to `on_problem`, naming the topic and log time, and reading goes on. Depth is held back until every
   /// confidence image within confidence_max_dt of it was read (a few messages). Returns the reader's status
-  /// (ok also when problems were reported).
+  /// (ok also when problems were reported); kMissingRecord when messages of the file could not be delivered
+  /// because their channel has no Channel record in it (reported through on_problem; every other sample was
+  /// delivered): the recording is damaged.
   Status read(const ReadOptions& options, const SampleCallback& on_sample, const ProblemCallback& on_problem = {});
   const ReadStats& lastReadStats() const { return stats_; }
 
