@@ -1,6 +1,6 @@
 # The MCAP layout matrix (issue 17), include()d at the end of CMakeLists.txt (it uses uni_nav_gtest_with_asan):
 #   mcap_matrix_generate   test/mcap/js/gen_matrix.mjs writes ${CMAKE_BINARY_DIR}/mcap_matrix: every combination of
-#                          the optional layout features over small record sets (416 files) and 10 files whose summary
+#                          the optional layout features over small record sets (416 files) and 11 files whose summary
 #                          breaks the spec or disagrees with the data section, each with a <name>.json expectation
 #   mcap_matrix_test(_asan) the streaming reader, the indexed reader and validate() on every file (GoogleTest)
 #   uni_mcap_matrix        every uni_mcap command on every file, and mcap_to_bag's exit status on files with

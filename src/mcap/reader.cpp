@@ -795,7 +795,7 @@ bool IndexedReader::walkOnce(bool jump) const {
   std::map<uint64_t, uint64_t> regions;  // indexed chunk offset -> end of the chunk and its message indexes
   for (const ChunkIndex& ci : sum.chunk_indexes) {
     const uint64_t chunk_end = ci.chunk_start_offset + ci.chunk_length;  // inside the file (readSummarySection)
-    if (ci.chunk_start_offset < sizeof(kMagic) || chunk_end > end) continue;
+    if (ci.chunk_start_offset < sizeof(kMagic) || ci.chunk_length < kRecordPrefix || chunk_end > end) continue;
     regions.emplace(ci.chunk_start_offset,
                     ci.message_index_length <= end - chunk_end ? chunk_end + ci.message_index_length : chunk_end);
   }
@@ -804,7 +804,10 @@ bool IndexedReader::walkOnce(bool jump) const {
   std::map<uint64_t, const MetadataIndex*> metadata_at;
   for (const MetadataIndex& mi : sum.metadata_indexes) metadata_at[mi.offset] = &mi;
 
-  std::vector<ChunkIndex> chunks;  // not in the chunk index
+  std::map<uint64_t, size_t> index_at;  // chunk offset -> its ChunkIndex
+  for (size_t i = 0; i < sum.chunk_indexes.size(); ++i) index_at.emplace(sum.chunk_indexes[i].chunk_start_offset, i);
+  std::vector<ChunkIndex> chunks;  // not in the chunk index, or with an index whose lengths lie
+  std::vector<std::pair<size_t, size_t>> replace;  // (ChunkIndex to replace, chunks[...] that replaces it)
   std::vector<MessageLocation> messages;
   std::vector<AttachmentIndex> attachments;
   std::vector<MetadataIndex> metadata;
@@ -838,8 +841,12 @@ bool IndexedReader::walkOnce(bool jump) const {
     if (o != Opcode::kMessageIndex) in_chunk_indexes = false;
     switch (o) {
       case Opcode::kChunk: {
+        const auto indexed = index_at.find(pos);
+        if (indexed != index_at.end() && sum.chunk_indexes[indexed->second].chunk_length == kRecordPrefix + len)
+          break;  // indexed, and the index is right about it
         Chunk ch;
-        if (regions.count(pos) || !parseChunk(c, len, &ch)) break;
+        if (!parseChunk(c, len, &ch)) break;
+        if (indexed != index_at.end()) replace.emplace_back(indexed->second, chunks.size());
         ChunkIndex ci;
         ci.message_start_time = ch.message_start_time;
         ci.message_end_time = ch.message_end_time;
@@ -916,6 +923,22 @@ bool IndexedReader::walkOnce(bool jump) const {
                                   pos));
 
   auto present = [&](Opcode op) { return sum.summary_opcodes.count(static_cast<uint8_t>(op)) > 0; };
+  if (!replace.empty()) {
+    sum.problems.push_back(Status(StatusCode::kIndexMismatch,
+                                  u64s(replace.size()) + " ChunkIndex record(s) give a wrong length for their chunk "
+                                  "(the first at this offset); rebuilt from the chunk",
+                                  chunks[replace.front().second].chunk_start_offset,
+                                  static_cast<int>(Opcode::kChunk)));
+    std::set<size_t> used;
+    for (const auto& r : replace) {
+      sum.chunk_indexes[r.first] = chunks[r.second];
+      used.insert(r.second);
+    }
+    std::vector<ChunkIndex> rest;
+    for (size_t i = 0; i < chunks.size(); ++i)
+      if (!used.count(i)) rest.push_back(std::move(chunks[i]));
+    chunks.swap(rest);
+  }
   if (!chunks.empty()) {
     if (present(Opcode::kChunkIndex))
       sum.problems.push_back(Status(StatusCode::kIndexMismatch,
@@ -923,8 +946,8 @@ bool IndexedReader::walkOnce(bool jump) const {
                                     "chunk index; they are read anyway",
                                     chunks.front().chunk_start_offset, static_cast<int>(Opcode::kChunk)));
     sum.chunk_indexes.insert(sum.chunk_indexes.end(), chunks.begin(), chunks.end());
-    sum.rebuilt.push_back("chunk indexes");
   }
+  if (!chunks.empty() || !replace.empty()) sum.rebuilt.push_back("chunk indexes");
   sum.unchunked_messages = std::move(messages);
   auto same_offsets = [](const auto& a, const auto& b) {  // the same records, in any order
     std::set<uint64_t> x, y;

@@ -295,6 +295,20 @@ int readBench(const std::string& path, int repeat, const std::string& also) {
     const double a = median(variants[also_at - 1].times), b = median(variants[also_at].times);
     std::printf("--also %s: open + read %.4f s vs %.4f s: %+.1f%% (%+.4f s)\n", also.c_str(), b, a,
                 100.0 * (b - a) / a, b - a);
+    // The part that differs: open() + summary() (the walk, and any rebuild), many times.
+    auto open_summary = [&](const Source& file) {
+      std::vector<double> t;
+      for (int i = 0; i < 50; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        IndexedReader fresh;
+        (void)fresh.open(file);
+        sink += fresh.summary().chunk_indexes.size();
+        t.push_back(seconds(t0, std::chrono::steady_clock::now()));
+      }
+      return median(t);
+    };
+    const double sa = open_summary(*src), sb = open_summary(*also_src);
+    std::printf("--also %s: open + summary() %.3f ms vs %.3f ms (median of 50)\n", also.c_str(), sb * 1e3, sa * 1e3);
   }
   (void)sink;
   return 0;

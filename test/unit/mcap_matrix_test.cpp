@@ -314,7 +314,7 @@ TEST(McapMatrix, EveryLayoutReadCompletely) {
   std::printf("matrix: %zu of %zu files pass; broken summaries: %zu of %zu\n", matrix_ok, matrix, broken_ok, broken);
   EXPECT_EQ(matrix, index["matrix_files"].get<size_t>());
   EXPECT_GE(matrix, 400u);
-  EXPECT_GE(broken, 10u);
+  EXPECT_GE(broken, 11u);
 }
 
 }  // namespace

@@ -10,9 +10,11 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <set>
 
 #include "uni_nav/mcap/encode.h"
 #include "uni_nav/mcap/reader.h"
+#include "uni_nav/mcap/tools.h"
 #include "uni_nav/mcap/writer.h"
 #include "uni_nav/recording/profile.h"
 #include "uni_nav/recording/reader.h"
@@ -1252,6 +1254,87 @@ TEST(RecordingReader, DamagedFilesReadEveryGoodMessage) {
   RecordingProfile p = defaultProfile();
   p.depth.max_range = 0;
   EXPECT_EQ(reader.open(intact_source, p).code, StatusCode::kInvalidArgument);
+}
+
+// A recording whose summary lacks groups (what a recorder that closes a file with a partial summary leaves) reads into
+// exactly the same samples; a channel whose only Channel record is gone is reported, never dropped silently.
+TEST(RecordingReader, PartialSummariesReadCompletelyAndMissingChannelsAreReported) {
+  const Truth truth = makeTruth();
+  const ByteArray intact = writeDefaultRecording(truth, 4096, "");  // uncompressed chunks: easy to change
+  mcap::BufferSource intact_source(intact.data(), intact.size());
+  RecordingReader reader;
+  ASSERT_TRUE(reader.open(intact_source, defaultProfile()).isOk());
+  const ReadResult all = readAll(reader);
+  ASSERT_TRUE(all.status.isOk());
+  const size_t bound = reader.bindings().size();
+  const RecordingInfo info = reader.info();
+  ASSERT_NE(reader.binding(Stream::kImu), nullptr);
+  const std::string imu_topic = reader.binding(Stream::kImu)->topic;
+  auto op = [](mcap::Opcode o) { return static_cast<uint8_t>(o); };
+  auto partial = [&](const ByteArray& bytes, const std::set<uint8_t>& drop) {
+    mcap::BufferSource src(bytes.data(), bytes.size());
+    mcap::BufferSink sink;
+    EXPECT_TRUE(mcap::writeWithPartialSummary(src, drop, &sink).isOk());
+    return sink.bytes;
+  };
+  const std::vector<std::set<uint8_t>> drops = {
+      {op(mcap::Opcode::kChunkIndex)},
+      {op(mcap::Opcode::kChannel), op(mcap::Opcode::kSchema)},
+      {op(mcap::Opcode::kChannel), op(mcap::Opcode::kSchema), op(mcap::Opcode::kStatistics),
+       op(mcap::Opcode::kChunkIndex), op(mcap::Opcode::kAttachmentIndex), op(mcap::Opcode::kMetadataIndex),
+       op(mcap::Opcode::kSummaryOffset)}};
+  for (const auto& drop : drops) {
+    const ByteArray bytes = partial(intact, drop);
+    mcap::BufferSource src(bytes.data(), bytes.size());
+    ASSERT_TRUE(reader.open(src, defaultProfile()).isOk());
+    EXPECT_TRUE(reader.openProblems().empty()) << problemsText(reader.openProblems());
+    EXPECT_EQ(reader.bindings().size(), bound);
+    EXPECT_EQ(reader.info().start_log_time, info.start_log_time);
+    EXPECT_EQ(reader.info().end_log_time, info.end_log_time);
+    EXPECT_EQ(reader.info().attachments, info.attachments);
+    const ReadResult r = readAll(reader);
+    EXPECT_TRUE(r.status.isOk()) << r.status.message;
+    ASSERT_EQ(r.samples.size(), all.samples.size()) << drop.size() << " groups dropped";
+    for (size_t i = 0; i < r.samples.size(); ++i) {
+      EXPECT_EQ(r.samples[i].log_time, all.samples[i].log_time);
+      EXPECT_EQ(r.samples[i].stream, all.samples[i].stream);
+    }
+  }
+
+  // The IMU channel's record replaced by a private record (chunk CRC switched off) and the summary's copies
+  // dropped: its messages cannot be delivered; that is said at open and by read(), which delivers the rest.
+  ByteArray hidden = intact;
+  struct Find : mcap::StreamVisitor {
+    std::string topic;
+    uint64_t at = 0, crc_at = 0;
+    void onChannel(const mcap::Channel& c, const mcap::RecordInfo& r) override {
+      if (c.topic != topic || r.in_summary || at) return;
+      // An uncompressed chunk's records start 40 bytes into its content (times, sizes, crc, "" compression, length).
+      at = r.in_chunk ? r.offset + 9 + 40 + r.offset_in_chunk : r.offset;
+      crc_at = r.in_chunk ? r.offset + 9 + 24 : 0;
+    }
+  } find;
+  find.topic = imu_topic;
+  (void)mcap::readStream(intact_source, find);
+  ASSERT_NE(find.at, 0u);
+  hidden[find.at] = 0x80;
+  if (find.crc_at) std::memset(hidden.data() + find.crc_at, 0, 4);
+  const ByteArray damaged = partial(hidden, {op(mcap::Opcode::kChannel)});
+  mcap::BufferSource damaged_source(damaged.data(), damaged.size());
+  ASSERT_TRUE(reader.open(damaged_source, defaultProfile()).isOk());
+  EXPECT_EQ(reader.binding(Stream::kImu), nullptr);
+  bool said = false;
+  for (const Status& p : reader.openProblems()) said = said || p.code == StatusCode::kMissingRecord;
+  EXPECT_TRUE(said) << problemsText(reader.openProblems());
+  const ReadResult r = readAll(reader);
+  EXPECT_EQ(r.status.code, StatusCode::kMissingRecord) << r.status.message;
+  said = false;
+  for (const Status& p : r.problems) said = said || p.code == StatusCode::kMissingRecord;
+  EXPECT_TRUE(said) << problemsText(r.problems);
+  size_t others = 0;
+  for (const Sample& smp : all.samples) others += smp.stream == Stream::kImu ? 0 : 1;
+  EXPECT_EQ(r.samples.size(), others);
+  EXPECT_TRUE(ofStream(r, Stream::kImu).empty());
 }
 
 TEST(RecordingReader, OpensFiles) {

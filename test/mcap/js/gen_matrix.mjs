@@ -152,6 +152,7 @@ const bigMap = (m) => Object.fromEntries([...m].map(([k, v]) => [String(k), Stri
 /**
  * Writes one file. `f`: Set of features. `tweak` (broken files only) may change what goes where:
  *   chunkIndexSkip: Set of chunk numbers left out of the chunk index
+ *   chunkIndexEdit(chunkIndex, number): returns the ChunkIndex record to write (lengths that lie)
  *   summaryChannelIds / summarySchemaIds: only these are repeated in the summary
  *   statistics(stats): returns the Statistics record to write (wrong counts)
  *   summaryOrder: list of group names in the order written; "Channel:split" writes the channels
@@ -242,7 +243,7 @@ function writeFile(input, f, tweak = {}) {
     }
     const number = chunkCount++;
     if (f.has("chx") && !(tweak.chunkIndexSkip && tweak.chunkIndexSkip.has(number))) {
-      chunkIndexes.push({
+      (tweak.chunkIndexEdit ? (ci) => chunkIndexes.push(tweak.chunkIndexEdit(ci, number)) : (ci) => chunkIndexes.push(ci))({
         messageStartTime: chunk.messageStartTime,
         messageEndTime: chunk.messageEndTime,
         chunkStartOffset: BigInt(where.offset),
@@ -534,6 +535,16 @@ const BROKEN = [
     tweak: { chunkIndexSkip: new Set([0]) },
     description: "the chunk index lists only the second of two chunks",
     indexDamage: ["no ChunkIndex"],
+  },
+  {
+    name: "Broken-ChunkIndexLengths",
+    input: INPUTS[5],
+    f: F("ch mx st rsh rch chx sum"),
+    tweak: {
+      chunkIndexEdit: (ci, n) => ({ ...ci, chunkLength: n === 0 ? ci.chunkLength + 16n : 0n }),
+    },
+    description: "the chunk index's chunk_length is 16 bytes too long for the first chunk and 0 for the second",
+    indexDamage: ["ChunkIndex disagrees"],
   },
   {
     name: "Broken-PartialChannels",
