@@ -107,6 +107,19 @@ Status forEachRecord(const uint8_t* data, uint64_t begin, uint64_t end, Fn&& fn,
   return Status::ok();
 }
 
+/// The AttachmentIndex of an attachment record at `offset`, `length` bytes long (prefix included).
+AttachmentIndex indexOf(const Attachment& a, uint64_t offset, uint64_t length) {
+  AttachmentIndex ai;
+  ai.offset = offset;
+  ai.length = length;
+  ai.log_time = a.log_time;
+  ai.create_time = a.create_time;
+  ai.data_size = a.data.size();
+  ai.name = a.name;
+  ai.media_type = a.media_type;
+  return ai;
+}
+
 Status withOffset(Status s, uint64_t offset, uint8_t opcode) {
   s.offset = offset;
   s.opcode = opcode;
@@ -553,15 +566,7 @@ class ScanVisitor : public StreamVisitor {
   }
   void onAttachment(const Attachment& a, const RecordInfo& r) override {
     closeChunk();
-    AttachmentIndex ai;
-    ai.offset = r.offset;
-    ai.length = kRecordPrefix + r.length;
-    ai.log_time = a.log_time;
-    ai.create_time = a.create_time;
-    ai.data_size = a.data.size();
-    ai.name = a.name;
-    ai.media_type = a.media_type;
-    s_->attachment_indexes.push_back(ai);
+    s_->attachment_indexes.push_back(indexOf(a, r.offset, kRecordPrefix + r.length));
   }
   void onMetadata(const Metadata& m, const RecordInfo& r) override {
     closeChunk();
@@ -889,16 +894,7 @@ bool IndexedReader::walkOnce(bool jump) const {
           break;
         }
         Attachment a;
-        if (!parseAttachment(c, len, &a)) break;
-        AttachmentIndex ai;
-        ai.offset = pos;
-        ai.length = kRecordPrefix + len;
-        ai.log_time = a.log_time;
-        ai.create_time = a.create_time;
-        ai.data_size = a.data.size();
-        ai.name = a.name;
-        ai.media_type = a.media_type;
-        attachments.push_back(std::move(ai));
+        if (parseAttachment(c, len, &a)) attachments.push_back(indexOf(a, pos, kRecordPrefix + len));
         break;
       }
       case Opcode::kMetadata: {

@@ -20,6 +20,7 @@
 #include "uni_nav/mcap/json.h"
 #include "uni_nav/mcap/reader.h"
 #include "uni_nav/mcap/tools.h"
+#include "mcap_test_util.h"
 #include "uni_nav/mcap/writer.h"
 
 namespace uni_nav {
@@ -48,17 +49,9 @@ const json& manifest() {
   return m;
 }
 
-std::string hex(const uint8_t* p, uint64_t n) {
-  static const char* d = "0123456789abcdef";
-  std::string s(n * 2, '0');
-  for (uint64_t i = 0; i < n; ++i) {
-    s[2 * i] = d[p[i] >> 4];
-    s[2 * i + 1] = d[p[i] & 15];
-  }
-  return s;
-}
+using test::hex;
+using test::u64;
 
-uint64_t u64(const json& j) { return j.is_string() ? std::stoull(j.get<std::string>()) : j.get<uint64_t>(); }
 
 struct Msg {
   uint64_t log_time, publish_time;

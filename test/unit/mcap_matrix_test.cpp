@@ -15,6 +15,7 @@
 
 #include "uni_nav/mcap/reader.h"
 #include "uni_nav/mcap/tools.h"
+#include "mcap_test_util.h"
 
 namespace uni_nav {
 namespace mcap {
@@ -33,18 +34,10 @@ json load(const std::string& path) {
   return json::parse(f);
 }
 
-std::string hex(const uint8_t* p, uint64_t n) {
-  static const char* d = "0123456789abcdef";
-  std::string s(n * 2, '0');
-  for (uint64_t i = 0; i < n; ++i) {
-    s[2 * i] = d[p[i] >> 4];
-    s[2 * i + 1] = d[p[i] & 15];
-  }
-  return s;
-}
+using test::hex;
+using test::u64;
 std::string hex(const ByteArray& b) { return hex(b.data(), b.size()); }
 
-uint64_t u64(const json& j) { return j.is_string() ? std::stoull(j.get<std::string>()) : j.get<uint64_t>(); }
 
 // One message as a comparable line.
 std::string line(uint16_t channel, uint32_t sequence, uint64_t log_time, uint64_t publish_time,
