@@ -19,6 +19,9 @@
 #include <set>
 #include <sstream>
 
+#include "uni_nav/mcap/reader.h"
+#include "uni_nav/mcap/tools.h"
+#include "uni_nav/mcap/wire.h"
 #include "uni_nav/ros/mcap_to_bag.h"
 #include "uni_nav/ros/training_bag.h"
 #include "uni_nav/synth/recording.h"
@@ -311,6 +314,45 @@ TEST_F(TinyRecording, PlainConversionThroughTheLibrary) {
   o.input = tempDir() + "/tiny.mcap";
   o.output = "/nonexistent-dir/x.bag";
   EXPECT_EQ(convertMcapToBag(o).failure, ConversionFailure::kOutput);
+}
+
+// A recording closed with a partial summary (no chunk index, no repeated schemas / channels, no statistics, no
+// attachment / metadata indexes, no summary offsets) converts into the same bag as the intact file (issue 17).
+TEST_F(TinyRecording, PartialSummaryConvertsCompletely) {
+  auto topicCounts = [](const std::string& path) {
+    std::map<std::string, size_t> n;
+    rosbag::Bag bag(path);
+    rosbag::View all(bag);
+    for (const rosbag::MessageInstance& m : all) ++n[m.getTopic()];
+    return n;
+  };
+  McapToBagOptions o;
+  o.input = tempDir() + "/tiny.mcap";
+  o.output = tempDir() + "/tiny_all.bag";
+  o.quiet = true;
+  const McapToBagResult intact = convertMcapToBag(o);
+  ASSERT_EQ(intact.failure, ConversionFailure::kNone) << intact.error;
+
+  std::unique_ptr<mcap::FileSource> src;
+  ASSERT_TRUE(mcap::FileSource::open(o.input, &src).isOk());
+  std::unique_ptr<mcap::FileSink> sink;
+  const std::string partial = tempDir() + "/tiny_partial.mcap";
+  ASSERT_TRUE(mcap::FileSink::open(partial, &sink).isOk());
+  auto op = [](mcap::Opcode c) { return static_cast<uint8_t>(c); };
+  ASSERT_TRUE(mcap::writeWithPartialSummary(
+                  *src,
+                  {op(mcap::Opcode::kChunkIndex), op(mcap::Opcode::kChannel), op(mcap::Opcode::kSchema),
+                   op(mcap::Opcode::kStatistics), op(mcap::Opcode::kAttachmentIndex),
+                   op(mcap::Opcode::kMetadataIndex), op(mcap::Opcode::kSummaryOffset)},
+                  sink.get())
+                  .isOk());
+  o.input = partial;
+  o.output = tempDir() + "/tiny_partial.bag";
+  const McapToBagResult r = convertMcapToBag(o);
+  ASSERT_EQ(r.failure, ConversionFailure::kNone) << r.error;
+  EXPECT_GT(intact.messages_written, 60u);
+  EXPECT_EQ(r.messages_written, intact.messages_written);
+  EXPECT_EQ(topicCounts(o.output), topicCounts(tempDir() + "/tiny_all.bag"));
 }
 
 TEST_F(TinyRecording, TrainingBagHoldsTheAcceptedSegmentOnly) {
