@@ -1,10 +1,12 @@
 // policy_node: GNM / ViNT / NoMaD on LibTorch (uni_nav::policy::Policy) between the camera and the waypoint
 // controller. See README.md, "ROS API".
 //
-// Camera callbacks only keep the newest message; a timer at ~rate (its own callback queue and thread, so inference
-// never delays the subscribers) decodes that one frame, runs a policy step and publishes waypoints stamped with the
-// frame's capture time, in ~base_frame. While frames are stale, the context is not full, no goal is set or tf is
-// missing, no waypoints are published (the controller then stops by its own timeout) and diagnostics say why.
+// Camera callbacks offer each message to the policy runner (uni_nav/policy/runner.h: it keeps the newest, decodes
+// only what a step uses); a timer at the grid times k / ~rate (its own callback queue and thread, so inference never
+// delays the subscribers) runs a policy step and publishes waypoints stamped with the frame's capture time, in
+// ~base_frame (the camera mount from tf, policy/camera_mount.h). uni_predict runs the same runner offline. While
+// frames are stale, the context is not full, no goal is set or tf is missing, no waypoints are published (the
+// controller then stops by its own timeout) and diagnostics say why.
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <nav_msgs/Path.h>
 #include <ros/callback_queue.h>
@@ -36,50 +38,41 @@
 #include "uni_nav/SetGoal.h"
 #include "uni_nav/SetMode.h"
 #include "uni_nav/Waypoints.h"
+#include "uni_nav/percentile.h"
+#include "uni_nav/policy/node_options.h"
+#include "uni_nav/policy/overlay.h"
 #include "uni_nav/policy/policy.h"
+#include "uni_nav/policy/runner.h"
 #include "uni_nav/policy/topomap_io.h"
 #include "uni_nav/ros/image_conversion.h"
 #include "uni_nav/ros/params.h"
+#include "uni_nav/ros/policy_conversion.h"
 
 namespace uni_nav {
 
 namespace {
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+policy::RunnerFrame runnerFrame(const sensor_msgs::CompressedImage::ConstPtr& msg) {
+  policy::RunnerFrame f;
+  f.stamp = msg->header.stamp.toSec();
+  f.frame_id = msg->header.frame_id;
+  f.decode = [msg](std::string* why) { return compressedToRgb(msg->data.data(), msg->data.size(), msg->format, why); };
+  return f;
 }
-
-cv::Mat toRgb(const sensor_msgs::CompressedImage& msg, std::string* why) {
-  return compressedToRgb(msg.data.data(), msg.data.size(), msg.format, why);
+policy::RunnerFrame runnerFrame(const sensor_msgs::Image::ConstPtr& msg) {
+  policy::RunnerFrame f;
+  f.stamp = msg->header.stamp.toSec();
+  f.frame_id = msg->header.frame_id;
+  f.decode = [msg](std::string* why) { return rosImageToRgb(*msg, why); };
+  return f;
 }
-cv::Mat toRgb(const sensor_msgs::Image& msg, std::string* why) { return rosImageToRgb(msg, why); }
 
 }  // namespace
 
-struct NodeOptions {
-  std::string model_file;
-  std::string image_transport = "compressed";  ///< compressed | raw
-  std::string base_frame = "base_link";
-  std::string camera_frame;  ///< "" = the image header's frame_id
-  double rate = 4.0;
-  std::string device = "cpu";
-  int intra_op_threads = 1;
-  int batch_workers = 2;
-  std::string optimize = "auto";
-  std::string mode = "navigate";
-  std::string goal_image;
-  std::string topomap_dir;
-  int goal_node = -1;
-  int start_node = 0;
-};
-
 class PolicyNode {
  public:
-  PolicyNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const NodeOptions& o, std::unique_ptr<policy::Policy> p)
-      : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_),
-        camera_rate_(policy_->options().context.mode == policy::ContextMode::kCameraRate) {
+  PolicyNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const PolicyNodeOptions& o, std::unique_ptr<policy::Policy> p)
+      : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_), schedule_(o.rate), runner_(policy_.get()) {
     const auto& info = policy_->info();
     model_name_ = policy::toString(info.type);
     if (o_.image_transport == "compressed")
@@ -100,10 +93,11 @@ class PolicyNode {
     updater_.setHardwareID(policy_->model().deviceName());
     updater_.add("policy", this, &PolicyNode::diagnose);
 
-    // Inference on its own queue and thread: image callbacks keep only the newest frame meanwhile.
+    // Inference on its own queue and thread: image callbacks keep only the newest frame meanwhile. A one-shot timer
+    // re-armed for the next grid time after each step (the step schedule, StepSchedule).
     ros::NodeHandle step_nh(nh);
     step_nh.setCallbackQueue(&step_queue_);
-    timer_ = step_nh.createTimer(ros::Duration(1.0 / o_.rate), &PolicyNode::onStep, this);
+    timer_ = step_nh.createTimer(untilNextStep(ros::Time::now()), &PolicyNode::onStep, this, /*oneshot=*/true);
     step_thread_ = std::thread([this] {
       while (ros::ok()) step_queue_.callAvailable(ros::WallDuration(0.05));
     });
@@ -156,20 +150,8 @@ class PolicyNode {
 
  private:
   // --- inputs ---------------------------------------------------------------------------------------------------
-  void onCompressed(const sensor_msgs::CompressedImage::ConstPtr& msg) {
-    std::lock_guard<std::mutex> lock(input_mutex_);
-    latest_compressed_ = msg;
-    latest_raw_.reset();
-    ++frames_received_;
-    if (camera_rate_) pending_.push_back(msg);
-  }
-  void onRaw(const sensor_msgs::Image::ConstPtr& msg) {
-    std::lock_guard<std::mutex> lock(input_mutex_);
-    latest_raw_ = msg;
-    latest_compressed_.reset();
-    ++frames_received_;
-    if (camera_rate_) pending_raw_.push_back(msg);
-  }
+  void onCompressed(const sensor_msgs::CompressedImage::ConstPtr& msg) { runner_.offer(runnerFrame(msg)); }
+  void onRaw(const sensor_msgs::Image::ConstPtr& msg) { runner_.offer(runnerFrame(msg)); }
   void onInfo(const sensor_msgs::CameraInfo::ConstPtr& msg) {
     std::lock_guard<std::mutex> lock(input_mutex_);
     camera_info_ = msg;
@@ -239,65 +221,33 @@ class PolicyNode {
   }
 
   // --- the step -------------------------------------------------------------------------------------------------
+  ros::Duration untilNextStep(const ros::Time& now) const {
+    return ros::Duration(std::max(1e-4, schedule_.next(now.toSec()) - now.toSec()));
+  }
+
   void onStep(const ros::TimerEvent&) {
-    sensor_msgs::CompressedImage::ConstPtr compressed;
-    sensor_msgs::Image::ConstPtr raw;
-    std::vector<sensor_msgs::CompressedImage::ConstPtr> pending;
-    std::vector<sensor_msgs::Image::ConstPtr> pending_raw;
+    const ros::Time now = ros::Time::now();
+    timer_.stop();
+    timer_.setPeriod(untilNextStep(now));
+    timer_.start();
     sensor_msgs::CameraInfo::ConstPtr info;
     {
       std::lock_guard<std::mutex> lock(input_mutex_);
-      compressed = latest_compressed_;
-      raw = latest_raw_;
-      pending.swap(pending_);
-      pending_raw.swap(pending_raw_);
       info = camera_info_;
     }
-    const ros::Time now = ros::Time::now();
-    if (!last_now_.isZero() && now < last_now_) {
-      std::lock_guard<std::mutex> lock(policy_mutex_);
-      policy_->reset();
-      ROS_WARN("policy_node: time jumped backwards (%.3f -> %.3f s): context and caches cleared", last_now_.toSec(),
-               now.toSec());
-    }
-    last_now_ = now;
-
-    std::string why;
-    cv::Mat newest_rgb;
-    std::string frame_id;
-    ros::Time stamp;
+    policy::RunnerStep rs;
     {
       std::lock_guard<std::mutex> lock(policy_mutex_);
-      const bool camera_rate = camera_rate_;
-      auto feed = [&](const auto& msg) {
-        if (!msg || (msg->header.seq == fed_seq_ && msg->header.stamp == fed_stamp_)) return;
-        cv::Mat rgb = toRgb(*msg, &why);
-        fed_seq_ = msg->header.seq;
-        fed_stamp_ = msg->header.stamp;
-        if (rgb.empty()) {
-          ++bad_frames_;
-          return;
-        }
-        policy_->addFrame(msg->header.stamp.toSec(), rgb);
-        newest_rgb = rgb;
-        frame_id = msg->header.frame_id;
-        stamp = msg->header.stamp;
-      };
-      if (camera_rate) {
-        for (const auto& m : pending) feed(m);
-        for (const auto& m : pending_raw) feed(m);
-      } else if (compressed) {
-        feed(compressed);
-      } else if (raw) {
-        feed(raw);
+      rs = runner_.step(schedule_.due(now.toSec()));
+      last_ = rs.step;
+      if (!rs.newest_rgb.empty()) {
+        newest_rgb_ = rs.newest_rgb;
+        newest_frame_id_ = rs.frame_id;
       }
-      if (!newest_rgb.empty()) {
-        newest_rgb_ = newest_rgb;
-        newest_frame_id_ = frame_id;
-      }
-      last_ = policy_->step(now.toSec());
     }
-    if (!why.empty() && !last_.produced) last_.reason = why;
+    if (rs.clock_jumped)
+      ROS_WARN("policy_node: time jumped backwards (%.3f -> %.3f s): context and caches cleared", rs.jumped_from,
+               rs.time);
     ++steps_;
     if (!last_.produced) {
       noteReason(last_.reason);
@@ -311,32 +261,10 @@ class PolicyNode {
       return;
     }
     // Camera ground frame (x along the optical axis projected on the ground, y left, z up) -> base frame.
-    const tf2::Vector3 axis = tf2::Matrix3x3(base_from_camera.getRotation()) * tf2::Vector3(0, 0, 1);
-    const double yaw0 = std::atan2(axis.y(), axis.x());
-    const double c = std::cos(yaw0), s = std::sin(yaw0);
-    const double ox = base_from_camera.getOrigin().x(), oy = base_from_camera.getOrigin().y();
-    auto toBase = [&](const policy::MetricWaypoint& w) {
-      geometry_msgs::Pose p;
-      p.position.x = ox + c * w.x - s * w.y;
-      p.position.y = oy + s * w.x + c * w.y;
-      if (w.has_yaw) {
-        tf2::Quaternion q;
-        q.setRPY(0, 0, w.yaw + yaw0);
-        p.orientation = tf2::toMsg(q);
-      } else {
-        p.orientation.x = p.orientation.y = p.orientation.z = p.orientation.w = 0.0;  // no heading (NoMaD)
-      }
-      return p;
-    };
+    const policy::CameraMount mount = mountOf(base_from_camera);
+    auto toBase = [&](const std::vector<policy::MetricWaypoint>& w) { return policy::toBase(w, mount); };
     const ros::Time capture = ros::Time(last_.stamp);
-    Waypoints out;
-    out.header.stamp = capture;
-    out.header.frame_id = o_.base_frame;
-    for (const auto& w : last_.waypoints) out.poses.push_back(toBase(w));
-    out.track_index = static_cast<uint8_t>(last_.track_index);
-    out.distance = last_.distance;
-    out.model = model_name_;
-    out.reached_goal = last_.reached_goal;
+    const Waypoints out = toWaypointsMessage(last_, toBase(last_.waypoints), o_.base_frame, model_name_);
     waypoints_pub_.publish(out);
     ++published_;
     latency_ms_.push_back((ros::Time::now() - capture).toSec() * 1000.0);
@@ -360,8 +288,8 @@ class PolicyNode {
       path.header = out.header;
       geometry_msgs::PoseStamped origin;
       origin.header = out.header;
-      origin.pose.position.x = ox;
-      origin.pose.position.y = oy;
+      origin.pose.position.x = mount.x;
+      origin.pose.position.y = mount.y;
       origin.pose.orientation.w = 1.0;
       path.poses.push_back(origin);
       for (const auto& p : out.poses) {
@@ -377,6 +305,12 @@ class PolicyNode {
     if (overlay_pub_.getNumSubscribers() > 0 && !newest_rgb_.empty())
       publishOverlay(out, info, camera_frame, capture);
     updater_.update();
+  }
+
+  static policy::CameraMount mountOf(const tf2::Transform& t) {
+    const tf2::Vector3& o = t.getOrigin();
+    const tf2::Quaternion q = t.getRotation();
+    return policy::cameraMountFromTransform(o.x(), o.y(), o.z(), q.x(), q.y(), q.z(), q.w());
   }
 
   bool lookup(const std::string& camera_frame, tf2::Transform* base_from_camera) {
@@ -416,51 +350,58 @@ class PolicyNode {
       m.color.r = chosen ? 0.1 : 0.6;
       m.color.g = chosen ? 0.9 : 0.6;
       m.color.b = chosen ? 0.2 : 0.9;
-      for (const auto& w : samples[i]) m.points.push_back(toBase(w).position);
+      for (const auto& w : toBase(samples[i])) m.points.push_back(toPose(w).position);
       array.markers.push_back(m);
     }
     samples_pub_.publish(array);
   }
 
+  // The frame with the waypoints (uni_nav/policy/overlay.h: projected where the camera sees them, a band below the
+  // frame for those below its edge, a top-down inset of all of them), whatever the prediction.
   void publishOverlay(const Waypoints& out, const sensor_msgs::CameraInfo::ConstPtr& info,
                       const std::string& camera_frame, const ros::Time& capture) {
     cv::Mat img;
     cv::cvtColor(newest_rgb_, img, cv::COLOR_RGB2BGR);
-    std::string text = model_name_ + (policy_->info().random_init ? " (random init)" : "") + "  d=" +
-                       std::to_string(static_cast<int>(std::lround(out.distance)));
-    const bool have_k = info && info->K[0] > 0 && info->K[4] > 0 && info->width > 0;
-    if (!have_k) text += "  no camera_info: waypoints not projected";
-    if (have_k) {
+    policy::OverlayInput in;
+    in.text = model_name_ + (policy_->info().random_init ? " (random init)" : "") + "  d=" +
+              std::to_string(static_cast<int>(std::lround(out.distance)));
+    in.reached_goal = out.reached_goal;
+    in.track_index = out.track_index;
+    for (const auto& p : out.poses) in.waypoints.push_back({p.position.x, p.position.y});
+    in.have_intrinsics = info && info->K[0] > 0 && info->K[4] > 0 && info->width > 0;
+    if (in.have_intrinsics) {
       // Intrinsics scaled to the decoded image size (the receiver may decode at a reduced scale).
       const double sx = static_cast<double>(img.cols) / info->width, sy = static_cast<double>(img.rows) / info->height;
-      try {
-        geometry_msgs::TransformStamped t = tf_buffer_.lookupTransform(camera_frame, o_.base_frame, ros::Time(0));
-        std::vector<cv::Point> pts;
-        for (size_t i = 0; i < out.poses.size(); ++i) {
-          geometry_msgs::Point p_cam;
-          tf2::doTransform(out.poses[i].position, p_cam, t);
-          if (p_cam.z <= 0.05) continue;
-          const double u = (info->K[0] * p_cam.x / p_cam.z + info->K[2]) * sx;
-          const double v = (info->K[4] * p_cam.y / p_cam.z + info->K[5]) * sy;
-          pts.emplace_back(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)));
-          const bool tracked = static_cast<int>(i) == out.track_index;
-          cv::circle(img, pts.back(), tracked ? 9 : 5, tracked ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 255, 255),
-                     cv::FILLED);
-        }
-        if (pts.size() > 1) cv::polylines(img, pts, false, cv::Scalar(0, 255, 255), 2);
-      } catch (const tf2::TransformException& e) {
-        text += "  no tf for the overlay";
-      }
+      in.fx = info->K[0] * sx;
+      in.cx = (info->K[2] + 0.5) * sx - 0.5;
+      in.fy = info->K[4] * sy;
+      in.cy = (info->K[5] + 0.5) * sy - 0.5;
     }
-    cv::putText(img, text, cv::Point(10, 28), cv::FONT_HERSHEY_SIMPLEX, 0.8, cv::Scalar(255, 255, 255), 2);
+    try {
+      const geometry_msgs::TransformStamped t = tf_buffer_.lookupTransform(camera_frame, o_.base_frame, ros::Time(0));
+      tf2::Transform cam_from_base;
+      tf2::fromMsg(t.transform, cam_from_base);
+      const tf2::Matrix3x3 R(cam_from_base.getRotation());
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) in.R[static_cast<size_t>(r * 3 + c)] = R[r][c];
+        in.t[static_cast<size_t>(r)] = cam_from_base.getOrigin()[r];
+      }
+      in.have_pose = true;
+      const tf2::Vector3 cam_in_base = cam_from_base.inverse().getOrigin();
+      in.camera_x = cam_in_base.x();
+      in.camera_y = cam_in_base.y();
+    } catch (const tf2::TransformException&) {
+      in.have_pose = false;
+    }
+    const cv::Mat canvas = policy::drawWaypointOverlay(img, in);
     sensor_msgs::Image msg;
     msg.header.stamp = capture;
     msg.header.frame_id = camera_frame;
     msg.encoding = "bgr8";
-    msg.width = img.cols;
-    msg.height = img.rows;
-    msg.step = img.cols * 3;
-    msg.data.assign(img.data, img.data + img.total() * 3);
+    msg.width = canvas.cols;
+    msg.height = canvas.rows;
+    msg.step = canvas.cols * 3;
+    msg.data.assign(canvas.data, canvas.data + canvas.total() * 3);
     overlay_pub_.publish(msg);
   }
 
@@ -493,8 +434,9 @@ class PolicyNode {
     stat.add("mode", policy::toString(policy_->mode()));
     stat.add("goal", policy_->topomapSize() ? "topological map of " + std::to_string(policy_->topomapSize()) + " nodes"
                                             : (policy_->hasGoal() ? "image" : "none"));
-    stat.add("frames received", frames_received_);
-    stat.add("undecodable frames", bad_frames_);
+    stat.add("frames received", runner_.framesOffered());
+    stat.add("undecodable frames", runner_.undecodable());
+    stat.add("frames skipped (not newer)", runner_.skipped());
     stat.add("steps", steps_);
     stat.add("waypoint messages", published_);
     stat.addf("step time p50 (ms)", "%.1f", percentile(step, 0.5));
@@ -510,11 +452,12 @@ class PolicyNode {
     stat.add("reached goal", last_.reached_goal);
   }
 
-  NodeOptions o_;
+  PolicyNodeOptions o_;
   std::unique_ptr<policy::Policy> policy_;
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
-  const bool camera_rate_;
+  const policy::StepSchedule schedule_;
+  policy::PolicyRunner runner_;  ///< offer() from the callbacks, step() under policy_mutex_
   std::string model_name_;
   ros::Subscriber image_sub_, info_sub_;
   ros::Publisher waypoints_pub_, path_pub_, samples_pub_, overlay_pub_, distance_pub_, reached_pub_;
@@ -524,23 +467,15 @@ class PolicyNode {
   ros::Timer timer_;
   std::thread step_thread_;
 
-  std::mutex input_mutex_;  ///< guards the latest messages
-  sensor_msgs::CompressedImage::ConstPtr latest_compressed_;
-  sensor_msgs::Image::ConstPtr latest_raw_;
-  std::vector<sensor_msgs::CompressedImage::ConstPtr> pending_;
-  std::vector<sensor_msgs::Image::ConstPtr> pending_raw_;
+  std::mutex input_mutex_;  ///< guards camera_info_
   sensor_msgs::CameraInfo::ConstPtr camera_info_;
-  uint64_t frames_received_ = 0;
 
   std::mutex policy_mutex_;  ///< guards the policy (step thread vs services)
-  uint32_t fed_seq_ = 0;
-  ros::Time fed_stamp_;
-  ros::Time last_now_;
   cv::Mat newest_rgb_;
   std::string newest_frame_id_;
   policy::PolicyStep last_;
   std::string status_ = "starting", logged_key_;
-  uint64_t steps_ = 0, published_ = 0, bad_frames_ = 0;
+  uint64_t steps_ = 0, published_ = 0;
   std::deque<double> latency_ms_, step_ms_;
   bool reached_published_ = false, last_reached_ = false;
 };
@@ -550,69 +485,15 @@ class PolicyNode {
 int main(int argc, char** argv) {
   ros::init(argc, argv, "policy_node");
   ros::NodeHandle nh, pnh("~");
-  uni_nav::NodeOptions o;
-  uni_nav::policy::PolicyOptions po;
-  std::string context_mode = "timestamp", scaling = "spacing";
-  double seed = 0;
+  uni_nav::PolicyNodeOptions o;
   uni_nav::ParamReader params(pnh);
-  params.get("model_file", o.model_file);
-  params.get("image_transport", o.image_transport);
-  params.get("base_frame", o.base_frame);
-  params.get("camera_frame", o.camera_frame);
-  params.get("rate", o.rate);
-  params.get("device", o.device);
-  params.get("intra_op_threads", o.intra_op_threads);
-  params.get("batch_workers", o.batch_workers);
-  params.get("optimize", o.optimize);
-  params.get("mode", o.mode);
-  params.get("goal_image", o.goal_image);
-  params.get("topomap_dir", o.topomap_dir);
-  params.get("goal_node", o.goal_node);
-  params.get("start_node", o.start_node);
-  params.get("context_mode", context_mode);
-  params.get("context_spacing", po.context.spacing);
-  params.get("context_tolerance", po.context.tolerance);
-  params.get("center_crop", po.center_crop);
-  params.get("waypoint_index", po.waypoint_index);
-  params.get("waypoint_scaling", scaling);
-  params.get("waypoint_spacing", po.waypoint_spacing);
-  params.get("max_v", po.max_v);
-  params.get("frame_rate", po.frame_rate);
-  params.get("close_threshold", po.close_threshold);
-  params.get("radius", po.topomap.radius);
-  params.get("switch_margin", po.topomap.switch_margin);
-  params.get("confirm_steps", po.topomap.confirm_steps);
-  params.get("max_backward_jump", po.topomap.max_backward_jump);
-  params.get("num_samples", po.num_samples);
-  params.get("seed", seed);
-  params.get("stale_timeout", po.stale_timeout);
+  params.read(o);
   params.allow("diagnostic_period");
   auto problems = params.problems();
-  po.topomap.close_threshold = po.close_threshold;
-  po.seed = static_cast<uint64_t>(seed);
-  if (o.model_file.empty()) problems.push_back("~model_file is required (a TorchScript file from export_policy.py)");
-  if (o.image_transport != "compressed" && o.image_transport != "raw")
-    problems.push_back("~image_transport must be \"compressed\" or \"raw\" (got \"" + o.image_transport + "\")");
-  if (o.base_frame.empty()) problems.push_back("~base_frame must not be empty");
-  if (!(o.rate > 0.0 && o.rate <= 100.0)) problems.push_back("~rate must be in (0, 100] Hz");
-  if (o.intra_op_threads < 1 || o.intra_op_threads > 64) problems.push_back("~intra_op_threads must be in [1, 64]");
-  if (o.batch_workers < 1 || o.batch_workers > 64) problems.push_back("~batch_workers must be in [1, 64]");
-  uni_nav::policy::Optimize optimize_mode;
-  if (!uni_nav::policy::parseOptimize(o.optimize, &optimize_mode))
-    problems.push_back("~optimize must be \"auto\", \"on\" or \"off\" (got \"" + o.optimize + "\")");
-  if (!uni_nav::policy::parseContextMode(context_mode, &po.context.mode))
-    problems.push_back("~context_mode must be \"timestamp\" or \"camera_rate\" (got \"" + context_mode + "\")");
-  if (!uni_nav::policy::parseWaypointScaling(scaling, &po.scaling))
-    problems.push_back("~waypoint_scaling must be \"spacing\" or \"max_v_over_rate\" (got \"" + scaling + "\")");
-  uni_nav::policy::PolicyMode mode;
-  if (!uni_nav::policy::parsePolicyMode(o.mode, &mode))
-    problems.push_back("~mode must be \"navigate\" or \"explore\" (got \"" + o.mode + "\")");
-  if (!o.goal_image.empty() && !o.topomap_dir.empty())
-    problems.push_back("~goal_image and ~topomap_dir are exclusive");
-  if (seed < 0) problems.push_back("~seed must be >= 0");
-  const auto invalid = po.validate();
+  const auto invalid = o.validate();
   problems.insert(problems.end(), invalid.begin(), invalid.end());
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
+  const uni_nav::policy::PolicyOptions po = o.policyOptions();
 
   std::unique_ptr<uni_nav::policy::Policy> policy;
   try {

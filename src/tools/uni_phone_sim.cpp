@@ -1,23 +1,20 @@
 // uni_phone_sim: plays the phone. Streams the RGB frames (original JPEG bytes) and intrinsics of an MCAP recording
 // over the phone protocol (docs/phone-protocol.md) to phone_receiver_node, in real time, answering the receiver's
 // clock pings from a simulated phone clock (offset, jitter). `uni_phone_sim --help`.
-#include <time.h>
-
 #include <algorithm>
-#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <random>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "uni_nav/cli.h"
 #include "uni_nav/phone/camera_model.h"
 #include "uni_nav/phone/client.h"
 #include "uni_nav/phone/jpeg.h"
+#include "uni_nav/phone/sim_phone.h"
 #include "uni_nav/recording/profile.h"
 #include "uni_nav/recording/reader.h"
 
@@ -25,8 +22,6 @@ namespace {
 
 namespace phone = uni_nav::phone;
 namespace recording = uni_nav::recording;
-
-constexpr int kExitOk = 0, kExitFailure = 1, kExitUsage = 64;
 
 const char* kUsage = R"(uni_phone_sim: stream an MCAP recording's RGB frames to phone_receiver_node as the phone would
 
@@ -62,74 +57,33 @@ Exit status: 0 done, 1 failure (unreadable recording, no RGB stream, bad key fil
 volatile std::sig_atomic_t g_stop = 0;
 void onSignal(int) { g_stop = 1; }
 
-int64_t monoNs() {
-  timespec ts;
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
-bool parseDouble(const std::string& s, double* out) {
-  char* end = nullptr;
-  *out = std::strtod(s.c_str(), &end);
-  return end != s.c_str() && *end == '\0' && std::isfinite(*out);
-}
-
-int usage(const std::string& error) {
-  std::fprintf(stderr, "uni_phone_sim: %s\n(see uni_phone_sim --help)\n", error.c_str());
-  return kExitUsage;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
+  namespace cli = uni_nav::cli;
   std::string file, key_file, host = "127.0.0.1", profile_arg = "auto", client_id = "uni_phone_sim";
-  double port = 5600, rate = 1.0, start = 0.0, duration = 0.0, frames_limit = 0, offset_s = 1000.0, jitter_ms = 0.0;
-  double seed = 1;
+  int port = 5600;
+  int64_t frames_limit = 0, seed = 1;
+  double rate = 1.0, start = 0.0, duration = 0.0, offset_s = 1000.0, jitter_ms = 0.0;
   bool loop = false, intrinsics = true, quiet = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.rfind("__", 0) == 0) continue;  // ROS remapping arguments (started by roslaunch / rostest)
-    auto value = [&](double* out) {
-      if (i + 1 >= argc) return false;
-      return parseDouble(argv[++i], out);
-    };
-    auto text = [&](std::string* out) {
-      if (i + 1 >= argc) return false;
-      *out = argv[++i];
-      return true;
-    };
-    bool ok = true;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return kExitOk;
-    } else if (a == "--key-file") ok = text(&key_file);
-    else if (a == "--host") ok = text(&host);
-    else if (a == "--port") ok = value(&port) && port >= 1 && port <= 65535 && port == std::floor(port);
-    else if (a == "--rate") ok = value(&rate) && rate > 0;
-    else if (a == "--start") ok = value(&start) && start >= 0;
-    else if (a == "--duration") ok = value(&duration) && duration >= 0;
-    else if (a == "--frames") ok = value(&frames_limit) && frames_limit >= 0;
-    else if (a == "--clock-offset") ok = value(&offset_s);
-    else if (a == "--jitter-ms") ok = value(&jitter_ms) && jitter_ms >= 0;
-    else if (a == "--profile") ok = text(&profile_arg);
-    else if (a == "--client-id") ok = text(&client_id);
-    else if (a == "--seed") ok = value(&seed);
-    else if (a == "--loop") loop = true;
-    else if (a == "--no-intrinsics") intrinsics = false;
-    else if (a == "--quiet") quiet = true;
-    else if (a.rfind("--", 0) == 0) return usage("unknown option " + a);
-    else if (file.empty()) file = a;
-    else return usage("more than one recording given");
-    if (!ok) return usage("bad or missing value for " + a);
-  }
-  if (file.empty()) return usage("no recording given");
-  if (key_file.empty()) return usage("--key-file is required");
+  cli::Args args("uni_phone_sim", kUsage);
+  args.positional("RECORDING.mcap", &file).option("--key-file", &key_file).option("--host", &host);
+  args.option("--port", &port).option("--rate", &rate).option("--start", &start).option("--duration", &duration);
+  args.option("--frames", &frames_limit).option("--clock-offset", &offset_s).option("--jitter-ms", &jitter_ms);
+  args.option("--profile", &profile_arg).option("--client-id", &client_id).option("--seed", &seed);
+  args.flag("--loop", &loop).flag("--no-intrinsics", &intrinsics, false).flag("--quiet", &quiet);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (port < 1 || port > 65535) return args.usage("--port must be in [1, 65535]");
+  if (!(rate > 0)) return args.usage("--rate must be > 0");
+  if (start < 0 || duration < 0 || frames_limit < 0 || jitter_ms < 0)
+    return args.usage("--start, --duration, --frames and --jitter-ms must be >= 0");
+  if (key_file.empty()) return args.usage("--key-file is required");
   std::vector<uint8_t> key;
   {
     const phone::Status s = phone::loadKeyFile(key_file, &key);
     if (!s) {
       std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
-      return kExitFailure;
+      return cli::kFailure;
     }
   }
   recording::RecordingProfile profile = recording::defaultProfile();
@@ -137,7 +91,7 @@ int main(int argc, char** argv) {
     const auto s = recording::loadProfile(profile_arg, &profile);
     if (!s) {
       std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
-      return kExitFailure;
+      return cli::kFailure;
     }
   }
   recording::RecordingReader reader;
@@ -145,54 +99,32 @@ int main(int argc, char** argv) {
     const auto s = reader.open(file, profile);
     if (!s) {
       std::fprintf(stderr, "uni_phone_sim: %s\n", s.describe().c_str());
-      return kExitFailure;
+      return cli::kFailure;
     }
     if (!reader.binding(recording::Stream::kRgb)) {
       std::fprintf(stderr, "uni_phone_sim: %s: no RGB stream in profile '%s'\n", file.c_str(), profile.name.c_str());
-      return kExitFailure;
+      return cli::kFailure;
     }
   }
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
   std::signal(SIGPIPE, SIG_IGN);
 
-  const int64_t offset_ns = static_cast<int64_t>(std::llround(offset_s * 1e9));
-  std::mt19937_64 rng(static_cast<uint64_t>(seed));
-  std::normal_distribution<double> noise(0.0, jitter_ms * 1e6);
-  // Each reading is off by Gaussian jitter, but the clock stays monotonic (as a phone's is): never below the last one.
-  int64_t last_reading = 0;
-  auto phone_clock = [&]() -> int64_t {
-    const double j = jitter_ms > 0 ? noise(rng) : 0.0;
-    last_reading = std::max(last_reading + 1, monoNs() + offset_ns + static_cast<int64_t>(std::llround(j)));
-    return last_reading;
-  };
-  phone::ClientOptions co;
-  co.host = host;
-  co.port = static_cast<uint16_t>(port);
-  co.key = key;
-  co.client_id = client_id;
-  co.clock = phone_clock;
-  phone::Client client(co);
-
-  uint64_t sent = 0, reconnects = 0, skipped = 0;  // skipped: not connected, or overdue after a reconnect
-  double backoff = 0.2;
-  auto ensure_connected = [&]() {
-    while (!client.connected() && !g_stop) {
-      const phone::Status s = client.connect();
-      if (s) {
-        if (!quiet) std::fprintf(stderr, "uni_phone_sim: connected to %s:%d\n", host.c_str(), static_cast<int>(port));
-        backoff = 0.2;
-        return true;
-      }
-      ++reconnects;
-      std::fprintf(stderr, "uni_phone_sim: %s:%d: %s; retrying in %.1f s\n", host.c_str(), static_cast<int>(port),
-                   s.describe().c_str(), backoff);
-      std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
-      backoff = std::min(5.0, backoff * 2.0);
-      return false;
-    }
-    return client.connected();
-  };
+  phone::SimulatedPhoneOptions po;
+  po.client.host = host;
+  po.client.port = static_cast<uint16_t>(port);
+  po.client.key = key;
+  po.client.client_id = client_id;
+  po.clock_offset_s = offset_s;
+  po.jitter_ms = jitter_ms;
+  po.seed = static_cast<uint64_t>(seed);
+  phone::SimulatedPhone sim(po, [quiet](const std::string& line) {
+    if (!quiet || line.rfind("connected", 0) != 0) std::fprintf(stderr, "uni_phone_sim: %s\n", line.c_str());
+  });
+  phone::Client& client = sim.client();
+  uint64_t sent = 0, skipped = 0;  // skipped: not connected, or overdue after a reconnect
+  auto stop = []() { return g_stop != 0; };
+  auto ensure_connected = [&]() { return g_stop ? sim.connected() : sim.ensureConnected(); };
 
   const recording::RecordingInfo& info = reader.info();
   recording::ReadOptions ro;
@@ -207,7 +139,7 @@ int main(int argc, char** argv) {
     int64_t wall0 = 0;
     uint64_t log0 = 0;
     const auto s = reader.read(ro, [&](const recording::Sample& smp) {
-      if (g_stop || (frames_limit > 0 && sent >= frames_limit)) return false;
+      if (g_stop || (frames_limit > 0 && sent >= static_cast<uint64_t>(frames_limit))) return false;
       if (const auto* c = smp.calibration()) {
         calibration = *c;
         have_calibration = true;
@@ -216,28 +148,18 @@ int main(int argc, char** argv) {
       const auto* img = smp.rgb();
       if (!img) return true;
       if (wall0 == 0) {
-        wall0 = monoNs();
+        wall0 = phone::monotonicNs();
         log0 = smp.log_time;
       }
       const int64_t due = wall0 + static_cast<int64_t>((smp.log_time - log0) / rate);
-      // Wait for the frame's time, answering pings meanwhile.
-      while (!g_stop) {
-        const int64_t left = due - monoNs();
-        if (left <= 0) break;
-        if (client.connected()) {
-          const phone::Status ss = client.service(static_cast<int>(std::min<int64_t>(left / 1000000 + 1, 20)));
-          if (!ss) std::fprintf(stderr, "uni_phone_sim: connection lost: %s\n", ss.describe().c_str());
-        } else {
-          std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<int64_t>(left, 20000000)));
-        }
-      }
+      sim.waitUntil(due, stop);  // answering pings meanwhile
       // Frames whose time passed while (re)connecting are skipped, not sent in a burst: a camera does not queue.
-      if (!ensure_connected() || monoNs() - due > static_cast<int64_t>(50e6)) {
+      if (!ensure_connected() || phone::monotonicNs() - due > static_cast<int64_t>(50e6)) {
         ++skipped;
         return true;
       }
       fi = phone::FrameInfo();
-      fi.capture_time_ns = static_cast<uint64_t>(phone_clock());
+      fi.capture_time_ns = static_cast<uint64_t>(sim.clock().now());
       int w = 0, h = 0;
       if (phone::readJpegSize(img->data.data(), img->data.size(), &w, &h)) {
         fi.width = static_cast<uint32_t>(w);
@@ -251,10 +173,7 @@ int main(int argc, char** argv) {
         fi.has_intrinsics = true;
         fi.intrinsics = {m.K[0], m.K[4], m.K[2], m.K[5]};
       }
-      const phone::Status fs = client.sendFrame(fi, img->data.data(), img->data.size());
-      if (!fs) {
-        std::fprintf(stderr, "uni_phone_sim: frame not sent: %s\n", fs.describe().c_str());
-        client.abort();
+      if (!sim.send(fi, img->data.data(), img->data.size())) {
         ++skipped;
         return true;
       }
@@ -270,10 +189,10 @@ int main(int argc, char** argv) {
       return true;
     });
     if (!s) std::fprintf(stderr, "uni_phone_sim: %s: %s\n", file.c_str(), s.describe().c_str());
-  } while (loop && !g_stop && !(frames_limit > 0 && sent >= frames_limit));
-  if (client.connected()) client.close();
+  } while (loop && !g_stop && !(frames_limit > 0 && sent >= static_cast<uint64_t>(frames_limit)));
+  sim.close();
   std::fprintf(stderr, "uni_phone_sim: done: %" PRIu64 " frames sent, %" PRIu64 " skipped (not connected / overdue), %" PRIu64
                " reconnect attempts, %" PRIu64 " pings answered\n",
-               sent, skipped, reconnects, client.pingsAnswered());
-  return kExitOk;
+               sent, skipped, sim.connectFailures(), client.pingsAnswered());
+  return cli::kOk;
 }
