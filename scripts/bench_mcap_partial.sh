@@ -34,8 +34,8 @@ line="uni_nav IndexedReader, log-time order, CRC verified"
 results=()
 for ((i = 0; i < rounds; ++i)); do
   # The baseline binary with its own libraries (env.sh's LD_LIBRARY_PATH names this build's).
-  b=$(env -u LD_LIBRARY_PATH "$baseline/devel/lib/uni_nav/uni_mcap_bench" read "$file" --repeat "$repeat" | grep -F "$line")
-  a=$("$bin/uni_mcap_bench" read "$file" --repeat "$repeat" | grep -F "$line")
+  b=$(env -u LD_LIBRARY_PATH "$baseline/devel/lib/uni_nav/uni_mcap_bench" read "$file" --repeat "$repeat" | grep -E "^$line ")
+  a=$("$bin/uni_mcap_bench" read "$file" --repeat "$repeat" | grep -E "^$line ")
   results+=("before ${b:55}" "after ${a:55}")
 done
 # Median of 21 runs of `uni_mcap info FILE` (seconds).

@@ -36,7 +36,8 @@ usage:
   uni_mcap_bench read FILE [--repeat N] [--also FILE2]
       reads every message N times (default 5) with: the indexed reader (CRC on and off), the streaming reader, and
       raw zstd decompression of every chunk (the limit); prints per-run times, medians, MB/s of uncompressed chunk
-      bytes, messages/s, and ratios against the raw-zstd baseline measured in the same run.
+      bytes, messages/s, and ratios against the raw-zstd baseline measured in the same run (every other run takes
+      the variants in reverse order).
       --also FILE2: also open + read FILE and FILE2 with a fresh indexed reader each run (FILE2: the same data with a
       partial summary, see `partial`), and print FILE2's extra cost
   uni_mcap_bench partial IN OUT [--drop GROUPS]
@@ -267,8 +268,11 @@ int readBench(const std::string& path, int repeat, const std::string& also) {
     also_at = variants.size();
     variants.push_back({"uni_nav open + read, --also file", open_and_read(also_src.get()), {}});
   }
+  // Every other run in reverse order: a variant's place in the sequence (caches, the pages the previous one
+  // released) weighs on every variant alike.
   for (int i = 0; i < repeat; ++i) {
-    for (auto& v : variants) {
+    for (size_t k = 0; k < variants.size(); ++k) {
+      Variant& v = variants[i % 2 ? variants.size() - 1 - k : k];
       const auto a = std::chrono::steady_clock::now();
       const uint64_t n = v.run();
       const auto b = std::chrono::steady_clock::now();
