@@ -243,7 +243,7 @@ int readBench(const std::string& path, int repeat, const std::string& also) {
                       },
                       {}});
   // Open + read with a fresh reader: what a tool pays per file (the summary's walk, rebuilding what it lacks).
-  std::unique_ptr<FileSource> also_src;
+  std::unique_ptr<FileSource> also_src, this_src;
   auto open_and_read = [&](const Source* file) {
     return [&, file] {
       IndexedReader fresh;
@@ -263,8 +263,16 @@ int readBench(const std::string& path, int repeat, const std::string& also) {
       std::fprintf(stderr, "%s\n", s.describe().c_str());
       return 1;
     }
+    // FILE through a mapping of its own, as FILE2: only these two variants touch them (the other variants keep
+    // FILE's first mapping warm; measured with it, whichever file came second was 20-30% slower).
+    s = FileSource::open(path, &this_src);
+    if (!s) {
+      std::fprintf(stderr, "%s\n", s.describe().c_str());
+      return 1;
+    }
     for (uint64_t i = 0; i < also_src->size(); i += 4096) sink += also_src->data()[i];
-    variants.push_back({"uni_nav open + read, this file", open_and_read(src.get()), {}});
+    for (uint64_t i = 0; i < this_src->size(); i += 4096) sink += this_src->data()[i];
+    variants.push_back({"uni_nav open + read, this file", open_and_read(this_src.get()), {}});
     also_at = variants.size();
     variants.push_back({"uni_nav open + read, --also file", open_and_read(also_src.get()), {}});
   }
@@ -311,7 +319,7 @@ int readBench(const std::string& path, int repeat, const std::string& also) {
       }
       return median(t);
     };
-    const double sa = open_summary(*src), sb = open_summary(*also_src);
+    const double sa = open_summary(*this_src), sb = open_summary(*also_src);
     std::printf("--also %s: open + summary() %.3f ms vs %.3f ms (median of 50)\n", also.c_str(), sb * 1e3, sa * 1e3);
   }
   (void)sink;
