@@ -418,5 +418,6 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME install_space COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/check_install.py ${CMAKE_BINARY_DIR})
   set_tests_properties(install_space PROPERTIES TIMEOUT 600)
 endif()
+include(cmake/mcap_matrix.cmake)
 # Last: `rosrun uni_nav NAME` finds one executable per name (after every catkin_install_python and executable).
 include(cmake/rosrun.cmake)

@@ -31,6 +31,7 @@ int exitCode(ConversionFailure failure) {
     case ConversionFailure::kInput:
       return 2;
     case ConversionFailure::kOutput:
+    case ConversionFailure::kIncomplete:
       return 1;
   }
   return 1;
@@ -213,6 +214,18 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
   uint64_t written = 0;
   std::vector<Status> problems;
   std::string failure;
+  // Reading errors: a message that could not be delivered (no Channel record) still gives a bag, but kIncomplete.
+  Status read_error, not_delivered;
+  auto keep_error = [&](const Status& r) {
+    if (r.code == mcap::StatusCode::kMissingRecord) {
+      if (not_delivered.isOk()) not_delivered = r;
+    } else if (!r.isOk() && read_error.isOk()) {
+      read_error = r;
+    }
+  };
+  // Messages on a channel without a Channel record (known from the summary) cannot convert, whatever is read.
+  for (const Status& p : sum.problems)
+    if (p.code == mcap::StatusCode::kMissingRecord) keep_error(p);
   topic_tools::ShapeShifter shape;
   auto show = [&](uint64_t log_time, int pass) {
     progress.update(log_time, format("pass %d, %" PRIu64 " messages", pass, written));
@@ -264,6 +277,7 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
     } catch (const std::exception& e) {
       failure = std::string("writing the bag failed: ") + e.what();
     }
+    keep_error(s);
     for (const auto& k : rec.skippedChannels())
       if (!converters.count(k.channel_id) && !stream_channels.count(k.channel_id) &&
           k.reason.find("no stream") == std::string::npos)
@@ -298,6 +312,7 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
           return true;
         },
         [&](const Status& p) { problems.push_back(p); });
+    keep_error(s);
   }
   progress.finish();
   try {
@@ -305,9 +320,9 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
   } catch (const std::exception& e) {
     failure = std::string("closing the bag failed: ") + e.what();
   }
-  if (!failure.empty() || !s) {
+  if (!failure.empty() || !read_error.isOk()) {
     std::remove(partial.c_str());
-    return failed(result, ConversionFailure::kOutput, failure.empty() ? s.describe(in) : failure);
+    return failed(result, ConversionFailure::kOutput, failure.empty() ? read_error.describe(in) : failure);
   }
   if (std::rename(partial.c_str(), out.c_str()) != 0) {
     std::remove(partial.c_str());
@@ -339,6 +354,10 @@ McapToBagResult convertMcapToBag(const McapToBagOptions& o) {
     text += "input damage:\n";
     if (!sum.scan_status.isOk()) text += "  " + sum.scan_status.describe(in) + "\n";
     for (const auto& p : problems) text += "  " + p.describe(in) + "\n";
+  }
+  if (!not_delivered.isOk()) {
+    result.failure = ConversionFailure::kIncomplete;
+    result.error = not_delivered.describe(in) + " (the bag holds every other message)";
   }
   return result;
 }

@@ -64,8 +64,9 @@ docs/training-data.md.
   --max-gap S                  trajectory samples further apart are a gap: a new bag (default 0.5)
   also --compression, --chunk-size, --profile (not none), --quiet
 
-Exit status: 0 ok (also for a damaged input that converted), 1 failure, 2 input unreadable (with --trajectory
-also: no accepted segment, a trajectory that is not this recording's), 64 usage.
+Exit status: 0 ok (also for a damaged input that converted), 1 failure, or messages that could not be delivered
+(their channel has no Channel record in the input: the bag holds every other message), 2 input unreadable (with
+--trajectory also: no accepted segment, a trajectory that is not this recording's), 64 usage.
 )";
 
 int usageError(const std::string& what) {
@@ -89,12 +90,11 @@ bool parseNumber(const std::string& s, double* out) {
 }
 
 int report(ConversionFailure failure, const std::string& error, const std::string& summary) {
-  if (failure != ConversionFailure::kNone) {
-    std::fprintf(stderr, "mcap_to_bag: %s\n", error.c_str());
-    return exitCode(failure);
-  }
-  std::fputs(summary.c_str(), stdout);
-  return 0;
+  // kIncomplete: the bag was written (its summary is printed), but messages could not be delivered.
+  if (failure == ConversionFailure::kNone || failure == ConversionFailure::kIncomplete)
+    std::fputs(summary.c_str(), stdout);
+  if (failure != ConversionFailure::kNone) std::fprintf(stderr, "mcap_to_bag: %s\n", error.c_str());
+  return exitCode(failure);
 }
 
 }  // namespace

@@ -23,6 +23,9 @@ enum class ConversionFailure {
   kUsage,    ///< invalid options (a profile that does not load included)
   kInput,    ///< the input cannot be read / is not what it should be
   kOutput,   ///< writing failed
+  /// converted and written, but messages of the input could not be delivered (their channel has no Channel record
+  /// anywhere in the file): the output holds every other message; exit status 1
+  kIncomplete,
 };
 int exitCode(ConversionFailure failure);
 
