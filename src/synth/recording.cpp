@@ -127,6 +127,41 @@ class Output {
   uint64_t messages_ = 0;
 };
 
+// A hand over the lens: the image nearly black with a little light leaking in at one edge (of skin colour).
+void occludeRgb(cv::Mat* bgr) {
+  const int W = bgr->cols, H = bgr->rows;
+  for (int v = 0; v < H; ++v) {
+    uint8_t* p = bgr->ptr<uint8_t>(v);
+    for (int u = 0; u < W; ++u) {
+      const double leak = std::max(0.0, 1.0 - 6.0 * static_cast<double>(u) / W);  // the left sixth
+      const double g = 0.03 * (p[3 * u] + p[3 * u + 1] + p[3 * u + 2]) / 3.0;
+      p[3 * u + 0] = static_cast<uint8_t>(std::lround(std::min(255.0, 6.0 + g + 20.0 * leak)));
+      p[3 * u + 1] = static_cast<uint8_t>(std::lround(std::min(255.0, 8.0 + g + 32.0 * leak)));
+      p[3 * u + 2] = static_cast<uint8_t>(std::lround(std::min(255.0, 12.0 + g + 55.0 * leak)));
+    }
+  }
+}
+
+// ... and over the LiDAR: near-range returns (2-9 cm) of medium confidence, a tenth of the pixels without one.
+void occludeDepth(uint64_t seed, uint64_t frame, cv::Mat* depth, cv::Mat* confidence) {
+  const int W = depth->cols, H = depth->rows;
+  for (int v = 0; v < H; ++v) {
+    float* d = depth->ptr<float>(v);
+    uint8_t* c = confidence->ptr<uint8_t>(v);
+    for (int u = 0; u < W; ++u) {
+      const uint64_t h = hashCombine(seed ^ 0x0CC1DEDull, frame, static_cast<uint64_t>(v) * W + u);
+      if (unitFromBits(h) < 0.1) {
+        d[u] = 0.0f;
+        c[u] = 0;
+        continue;
+      }
+      const double z = 0.02 + 0.05 * static_cast<double>(u) / W + 0.02 * static_cast<double>(v) / H;
+      d[u] = static_cast<float>(std::round(z * 1000.0) / 1000.0);
+      c[u] = 1;
+    }
+  }
+}
+
 #define UNI_SYNTH_TRY(expr)      \
   do {                           \
     Status st_ = (expr);         \
@@ -144,7 +179,114 @@ Status SynthOptions::validate() const {
   if (!(fps >= 1.0 && fps <= 60.0)) return bad("fps must be in [1, 60]");
   if (!(render_scale > 0.0 && render_scale <= 1.0)) return bad("render scale must be in (0, 1]");
   if (jpeg_quality < 1 || jpeg_quality > 100) return bad("JPEG quality must be in [1, 100]");
+  for (const auto* list : {&occlusions, &carries}) {
+    const char* what = list == &occlusions ? "occlusion" : "carry";
+    for (const TimeSpan& sp : *list) {
+      if (!(sp.start_s >= 0.0) || !(sp.duration_s > 0.0) || !std::isfinite(sp.end_s()) || sp.end_s() > duration_s)
+        return bad(std::string(what) + " spans must have start >= 0, duration > 0 and end within the duration");
+    }
+  }
+  if (!(vio_failures_per_minute >= 0.0 && vio_failures_per_minute <= 30.0))
+    return bad("VIO failures per minute must be in [0, 30]");
   return Status::ok();
+}
+
+bool parseSpans(const std::string& text, std::vector<TimeSpan>* out) {
+  out->clear();
+  if (text.empty()) return true;
+  size_t a = 0;
+  while (a <= text.size()) {
+    const size_t b = std::min(text.find(',', a), text.size());
+    const std::string item = text.substr(a, b - a);
+    const size_t c = item.find(':');
+    if (c == std::string::npos) return false;
+    char* end = nullptr;
+    TimeSpan sp;
+    const std::string s0 = item.substr(0, c), s1 = item.substr(c + 1);
+    sp.start_s = std::strtod(s0.c_str(), &end);
+    if (s0.empty() || *end != '\0') return false;
+    sp.duration_s = std::strtod(s1.c_str(), &end);
+    if (s1.empty() || *end != '\0') return false;
+    out->push_back(sp);
+    a = b + 1;
+  }
+  return true;
+}
+
+std::string formatSpans(const std::vector<TimeSpan>& spans) {
+  std::string t;
+  char buf[64];
+  for (const TimeSpan& sp : spans) {
+    std::snprintf(buf, sizeof(buf), "%s%.17g:%.17g", t.empty() ? "" : ",", sp.start_s, sp.duration_s);
+    t += buf;
+  }
+  return t;
+}
+
+namespace {
+RouteOptions routeOptions(const SynthOptions& o) {
+  RouteOptions ro;
+  ro.camera_height_m = o.camera_height_m;
+  ro.duration_s = o.duration_s;
+  ro.carries = o.carries;
+  return ro;
+}
+}  // namespace
+
+SynthWorld::SynthWorld(const SynthOptions& o)
+    : with_pedestrians_(o.pedestrians),
+      scene_(o.seed, o.duration_s * 1.35 + 60.0),
+      route_(scene_, o.seed, routeOptions(o)),
+      pedestrians_(o.seed, scene_, route_, o.duration_s) {}
+
+void SynthWorld::frame(double t, const Eigen::Vector3d& camera, FrameScene* out) const {
+  scene_.frame(camera, kRenderRadius, out);
+  if (with_pedestrians_) pedestrians_.addTo(t, camera, kRenderRadius, out);
+}
+
+Status optionsFromMetadata(const mcap::KeyValueMap& rec, const mcap::KeyValueMap& syn, SynthOptions* out) {
+  SynthOptions o;
+  auto get = [](const mcap::KeyValueMap& m, const std::string& k, std::string* v) {
+    auto it = m.find(k);
+    if (it == m.end()) return false;
+    *v = it->second;
+    return true;
+  };
+  auto bad = [](const std::string& k) {
+    return Status(StatusCode::kInvalidArgument, "uni_synth metadata: key '" + k + "' is missing or unreadable");
+  };
+  std::string v;
+  char* end = nullptr;
+  if (!get(rec, "seed", &v)) return bad("recording.seed");
+  o.seed = std::strtoull(v.c_str(), &end, 10);
+  if (v.empty() || *end != '\0') return bad("recording.seed");
+  for (const auto& kv : std::vector<std::pair<std::string, double*>>{{"duration_s", &o.duration_s},
+                                                                      {"fps", &o.fps},
+                                                                      {"render_scale", &o.render_scale},
+                                                                      {"camera_height_m", &o.camera_height_m}}) {
+    if (!get(syn, kv.first, &v)) return bad(kv.first);
+    *kv.second = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0') return bad(kv.first);
+  }
+  for (const auto& kv : std::vector<std::pair<std::string, int*>>{
+           {"width", &o.width}, {"height", &o.height}, {"jpeg_quality", &o.jpeg_quality}}) {
+    if (!get(syn, kv.first, &v)) return bad(kv.first);
+    *kv.second = static_cast<int>(std::strtol(v.c_str(), &end, 10));
+    if (v.empty() || *end != '\0') return bad(kv.first);
+  }
+  for (const auto& kv : std::vector<std::pair<std::string, bool*>>{{"pedestrians", &o.pedestrians}, {"audio", &o.audio}}) {
+    if (!get(syn, kv.first, &v) || (v != "true" && v != "false")) return bad(kv.first);
+    *kv.second = v == "true";
+  }
+  if (get(syn, "occlusions", &v) && !parseSpans(v, &o.occlusions)) return bad("occlusions");
+  if (get(syn, "carries", &v) && !parseSpans(v, &o.carries)) return bad("carries");
+  if (get(syn, "vio_failures_per_minute", &v)) {
+    o.vio_failures_per_minute = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0') return bad("vio_failures_per_minute");
+  }
+  o.out_path = "(from metadata)";
+  *out = o;
+  return o.validate();
 }
 
 std::string tumPathFor(const std::string& p) {
@@ -184,13 +326,11 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   const double clock_start_s = kClockStartNs * 1e-9;
 
   // The world and everything in it.
-  const StreetScene scene(o.seed, o.duration_s * 1.35 + 60.0);
-  RouteOptions ro;
-  ro.camera_height_m = o.camera_height_m;
-  ro.duration_s = o.duration_s;
-  const Route route(scene, o.seed, ro);
-  const Pedestrians pedestrians(o.seed, scene, route, o.duration_s);
-  VioSimulator vio(o.seed, route, o.duration_s, o.fps);
+  const SynthWorld world(o);
+  const StreetScene& scene = world.scene();
+  const Route& route = world.route();
+  const Pedestrians& pedestrians = world.pedestrians();
+  VioSimulator vio(o.seed, route, o.duration_s, o.fps, o.vio_failures_per_minute);
   ImuSimulator imu(o.seed);
   GpsSimulator gps(o.seed);
   AudioSynth audio(o.seed, kAudioRate);
@@ -241,6 +381,9 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
                    {"audio", o.audio ? "true" : "false"},
                    {"jpeg_quality", std::to_string(o.jpeg_quality)},
                    {"ground_truth", "attachments ground_truth.tum and scene.json"}};
+  if (!o.occlusions.empty()) opts.metadata["occlusions"] = formatSpans(o.occlusions);
+  if (!o.carries.empty()) opts.metadata["carries"] = formatSpans(o.carries);
+  if (o.vio_failures_per_minute > 0.0) opts.metadata["vio_failures_per_minute"] = num(o.vio_failures_per_minute);
   UNI_SYNTH_TRY(out.writer().writeMetadata(opts));
 
   std::string tum;
@@ -268,8 +411,9 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
     const double t = tmin * 1e-9;
     if (tf == tmin) {
       const Eigen::Isometry3d pose = route.pose(t);
-      scene.frame(pose.translation(), kRenderRadius, &frame_scene);
-      if (o.pedestrians) pedestrians.addTo(t, pose.translation(), kRenderRadius, &frame_scene);
+      world.frame(t, pose.translation(), &frame_scene);
+      bool occluded = false;
+      for (const TimeSpan& sp : o.occlusions) occluded = occluded || (t >= sp.start_s && t < sp.end_s());
       if (tf >= next_cal) {
         UNI_SYNTH_TRY(out.put(ch_rgb_cal, ns, calibration(K, ns)));
         UNI_SYNTH_TRY(out.put(ch_depth_cal, ns, calibration(Kd, ns)));
@@ -282,6 +426,7 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
       } else {
         full = small;
       }
+      if (occluded) occludeRgb(&full);
       jpeg.stamp = toTime(ns);
       jpeg.frame_id = "camera";
       jpeg.format = "jpeg";
@@ -292,6 +437,7 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
       // Depth and confidence.
       renderDepth(frame_scene, pose, Kd, &clean, &incidence, &caster);
       applyDepthModel(depth_model, o.seed, k, clean, incidence, &depth, &confidence);
+      if (occluded) occludeDepth(o.seed, k, &depth, &confidence);
       depth_msg.stamp = toTime(ns);
       depth_msg.frame_id = "camera";
       depth_msg.width = static_cast<uint32_t>(Kd.width);
@@ -399,6 +545,9 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   jo["pedestrians"] = o.pedestrians;
   jo["audio"] = o.audio;
   jo["jpeg_quality"] = o.jpeg_quality;
+  if (!o.occlusions.empty()) jo["occlusions"] = formatSpans(o.occlusions);
+  if (!o.carries.empty()) jo["carries"] = formatSpans(o.carries);
+  if (o.vio_failures_per_minute > 0.0) jo["vio_failures_per_minute"] = o.vio_failures_per_minute;
   sj["options"] = jo;
   json clock;
   clock["start_ns"] = kClockStartNs;
@@ -452,6 +601,27 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   sj["imu"] = imu.describe();
   sj["gps"] = gps.describe();
   if (o.pedestrians) sj["pedestrians"] = pedestrians.describe(clock_start_s);
+  // Events that make parts of the recording unusable for trajectory recovery (only when asked for).
+  auto spans = [&](const std::vector<TimeSpan>& list, const char* what) {
+    json a = json::array();
+    for (const TimeSpan& sp : list) {
+      json e;
+      e["t_start"] = sp.start_s + clock_start_s;
+      e["t_end"] = sp.end_s() + clock_start_s;
+      e["t_start_rel"] = sp.start_s;
+      e["t_end_rel"] = sp.end_s();
+      e["what"] = what;
+      a.push_back(e);
+    }
+    return a;
+  };
+  if (!o.occlusions.empty()) {
+    sj["occlusions"] = spans(o.occlusions, "camera covered: RGB dark (a little skin-coloured light at the left edge); "
+                                           "LiDAR near-range 2-9 cm at confidence 1, 10% without return");
+  }
+  if (!o.carries.empty()) {
+    sj["carries"] = spans(o.carries, "rollator carried (no wheel contact): see route.carries for the motion");
+  }
   if (o.audio) {
     sj["audio"] = {{"topic", "/audio"},
                    {"format", "pcm-s16"},

@@ -188,7 +188,7 @@ void Route::buildSpeedProfile(const std::vector<SpeedEvent>& events, double t_en
 // --- Construction ----------------------------------------------------------------------------------------------------
 
 Route::Route(const StreetScene& scene, uint64_t seed, const RouteOptions& options)
-    : camera_height_(options.camera_height_m) {
+    : camera_height_(options.camera_height_m), carries_(options.carries) {
   Rng rng(seed, Stream::kRoute);
   cruise_speed_ = rng.uniform(1.05, 1.25);
   pitch_deg_ = rng.uniform(6.0, 10.0);
@@ -372,6 +372,17 @@ bool Route::isStopped(double t) const {
   return false;
 }
 
+double Route::carried(double t) const {
+  double b = 0.0;
+  for (const TimeSpan& c : carries_) {
+    if (t <= c.start_s || t >= c.end_s()) continue;
+    const double ramp = std::min(1.0, 0.5 * c.duration_s);
+    const double u = std::min({1.0, (t - c.start_s) / ramp, (c.end_s() - t) / ramp});
+    b = std::max(b, smootherstep(u));
+  }
+  return b;
+}
+
 Eigen::Isometry3d Route::pose(double t) const {
   double s, v;
   evalSpeed(t, &s, &v);
@@ -389,6 +400,19 @@ Eigen::Isometry3d Route::pose(double t) const {
   const double pitch = pitch_deg_ * kDeg - std::atan(dz) + a_pitch_ * g * std::sin(ph1 + ph_[4]);
   const double roll = a_roll_ * g * std::sin(ph2 + ph_[5]);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  if (!carries_.empty()) {
+    // Carried: lifted, tilted to look up, swinging and bobbing with the carrier's steps (no wheel contact).
+    const double b = carried(t);
+    if (b > 0.0) {
+      const double h = height + b * (0.35 + 0.03 * std::sin(2.0 * M_PI * 1.8 * t));
+      const double p = pitch - b * 70.0 * kDeg + b * 4.0 * kDeg * std::sin(2.0 * M_PI * 0.9 * t);
+      const double r = roll + b * 8.0 * kDeg * std::sin(2.0 * M_PI * 0.7 * t);
+      const double y = yaw + b * 8.0 * kDeg * std::sin(2.0 * M_PI * 0.4 * t + 1.0);
+      T.linear() = rotZ(y) * rotY(p) * rotX(r) * bodyFromOptical();
+      T.translation() = Eigen::Vector3d(xy.x(), xy.y(), h);
+      return T;
+    }
+  }
   T.linear() = rotZ(yaw) * rotY(pitch) * rotX(roll) * bodyFromOptical();
   T.translation() = Eigen::Vector3d(xy.x(), xy.y(), height);
   return T;
@@ -456,6 +480,17 @@ json Route::describe(double clock_start_s, double duration_s) const {
     events.push_back(je);
   }
   r["events"] = events;
+  if (!carries_.empty()) {
+    json c = json::array();
+    for (const TimeSpan& k : carries_) {
+      json j = interval("type", "carried", 0, k.start_s, k.end_s());
+      j.erase("block");
+      j["model"] = "lifted 0.35 m (+ 3 cm bob at 1.8 Hz), tilted 70 deg up (+-4 deg at 0.9 Hz), roll +-8 deg at "
+                   "0.7 Hz, yaw +-8 deg at 0.4 Hz, ramped in and out over 1 s; the walk goes on beneath";
+      c.push_back(j);
+    }
+    r["carries"] = c;
+  }
   return r;
 }
 

@@ -134,7 +134,8 @@ void applyDepthModel(const DepthModel& m, uint64_t seed, uint64_t frame, const c
 
 // --- VIO ---------------------------------------------------------------------------------------------------------------
 
-VioSimulator::VioSimulator(uint64_t seed, const Route& route, double duration_s, double fps)
+VioSimulator::VioSimulator(uint64_t seed, const Route& route, double duration_s, double fps,
+                           double extra_failures_per_minute)
     : rng_(seed, Stream::kVio) {
   scale_error_ = rng_.normal(0.0, 0.004);
   yaw_per_m_ = rng_.normal(0.0, 0.008) * kDeg;
@@ -166,6 +167,50 @@ VioSimulator::VioSimulator(uint64_t seed, const Route& route, double duration_s,
       failure_.jump_yaw_deg = yaw;
     }
   }
+  if (extra_failures_per_minute > 0.0 && duration_s >= 8.0) {
+    // More failures, from their own stream (the first one and the drift draws stay as they are).
+    Rng extra(seed, Stream::kVio, 1);
+    const double rate = extra_failures_per_minute / 60.0;
+    double t = 1.0;
+    for (;;) {
+      t += -std::log(1.0 - extra.uniform()) / rate;
+      const double l = extra.uniform(2.0, 4.0);
+      const bool j = extra.bernoulli(0.5);
+      const double a = extra.uniform(0.0, 2.0 * M_PI), m = extra.uniform(0.4, 1.2), z = extra.normal(0.0, 0.05);
+      const double y = (extra.bernoulli(0.5) ? 1.0 : -1.0) * extra.uniform(4.0, 12.0);
+      if (t >= duration_s - 5.0) break;
+      double t0 = t;
+      while (route.speed(t0) < 0.5 && t0 < duration_s - 5.0) t0 += 0.25;
+      VioFailure f;
+      f.kind = j ? "jump" : "frozen";
+      f.t_start = t0;
+      f.t_end = std::min(t0 + l, duration_s - 1.0);
+      // Apart from every other failure by at least 1 s.
+      bool clash = f.t_end <= f.t_start;
+      for (const VioFailure* o : {&failure_}) {
+        if (o->kind != "none" && f.t_start < o->t_end + 1.0 && o->t_start < f.t_end + 1.0) clash = true;
+      }
+      for (const VioFailure& o : extra_) {
+        if (f.t_start < o.t_end + 1.0 && o.t_start < f.t_end + 1.0) clash = true;
+      }
+      if (clash) continue;
+      for (int64_t k = 0;; ++k) {
+        const double tk = static_cast<double>(std::llround(k * 1e9 / fps)) * 1e-9;
+        if (tk >= f.t_end) break;
+        if (tk >= f.t_start) {
+          if (f.frame_start < 0) f.frame_start = k;
+          f.frame_end = k;
+        }
+      }
+      if (f.frame_start < 0) continue;
+      if (j) {
+        f.jump = Eigen::Vector3d(m * std::cos(a), m * std::sin(a), z);
+        f.jump_yaw_deg = y;
+      }
+      extra_.push_back(f);
+      t = f.t_end;
+    }
+  }
 }
 
 Eigen::Isometry3d VioSimulator::step(int64_t frame, double /*t*/, const Eigen::Isometry3d& w_from_o) {
@@ -183,19 +228,24 @@ Eigen::Isometry3d VioSimulator::step(int64_t frame, double /*t*/, const Eigen::I
   const double ds = dp.norm(), sq = std::sqrt(ds);
   est_yaw_ += yaw_per_m_ * ds + yaw_walk_ * sq * n[0];
   est_p_ += rotZ(est_yaw_) * dp * (1.0 + scale_error_) + pos_walk_ * sq * Eigen::Vector3d(n[1], n[2], 0.3 * n[3]);
-  const bool in_fail = failure_.frame_start >= 0 && frame >= failure_.frame_start && frame <= failure_.frame_end;
-  if (failure_.kind == "jump" && frame == failure_.frame_start) {
-    est_p_ += failure_.jump;
-    est_yaw_ += failure_.jump_yaw_deg * kDeg;
+  const VioFailure* active = &failure_;
+  for (const VioFailure& f : extra_) {
+    if (frame >= f.frame_start && frame <= f.frame_end) active = &f;
+  }
+  const VioFailure& fl = *active;
+  const bool in_fail = fl.frame_start >= 0 && frame >= fl.frame_start && frame <= fl.frame_end;
+  if (fl.kind == "jump" && frame == fl.frame_start) {
+    est_p_ += fl.jump;
+    est_yaw_ += fl.jump_yaw_deg * kDeg;
   }
   Eigen::Isometry3d est = Eigen::Isometry3d::Identity();
   est.linear() = rotZ(est_yaw_) * w_from_o.linear();
   est.translation() = est_p_ + jitter_ * Eigen::Vector3d(n[4], n[5], n[6]);
-  if (in_fail && failure_.kind == "jump") {  // relocalising: noisy
+  if (in_fail && fl.kind == "jump") {  // relocalising: noisy
     est.translation() += 0.05 * Eigen::Vector3d(n[7], n[8], 0.3 * n[9]);
     est.linear() = rotZ(0.01 * n[10]) * est.linear();
   }
-  if (in_fail && failure_.kind == "frozen") {
+  if (in_fail && fl.kind == "frozen") {
     est = held_;
   } else {
     held_ = est;
@@ -228,26 +278,34 @@ json VioSimulator::describe(double clock_start_s) const {
   d["position_random_walk_m_per_sqrt_m"] = pos_walk_;
   d["jitter_m"] = jitter_;
   v["drift"] = d;
-  json f;
-  f["kind"] = failure_.kind;
-  if (failure_.kind != "none") {
-    f["t_start"] = failure_.t_start + clock_start_s;
-    f["t_end"] = failure_.t_end + clock_start_s;
-    f["t_start_rel"] = failure_.t_start;
-    f["t_end_rel"] = failure_.t_end;
-    f["frame_start"] = failure_.frame_start;
-    f["frame_end"] = failure_.frame_end;
-    if (failure_.kind == "jump") {
-      f["jump_world_m"] = vec3(failure_.jump);
-      f["jump_yaw_deg"] = failure_.jump_yaw_deg;
-      f["note"] = "at frame_start the estimate steps by jump (world) and yaw; noisy (5 cm, 0.6 deg) until frame_end; "
-                  "the offset stays";
-    } else {
-      f["note"] = "frames frame_start..frame_end repeat the pose of frame_start - 1; frame_end + 1 jumps back to "
-                  "the estimate";
+  auto describeFailure = [clock_start_s](const VioFailure& fl) {
+    json f;
+    f["kind"] = fl.kind;
+    if (fl.kind != "none") {
+      f["t_start"] = fl.t_start + clock_start_s;
+      f["t_end"] = fl.t_end + clock_start_s;
+      f["t_start_rel"] = fl.t_start;
+      f["t_end_rel"] = fl.t_end;
+      f["frame_start"] = fl.frame_start;
+      f["frame_end"] = fl.frame_end;
+      if (fl.kind == "jump") {
+        f["jump_world_m"] = vec3(fl.jump);
+        f["jump_yaw_deg"] = fl.jump_yaw_deg;
+        f["note"] = "at frame_start the estimate steps by jump (world) and yaw; noisy (5 cm, 0.6 deg) until frame_end; "
+                    "the offset stays";
+      } else {
+        f["note"] = "frames frame_start..frame_end repeat the pose of frame_start - 1; frame_end + 1 jumps back to "
+                    "the estimate";
+      }
     }
+    return f;
+  };
+  v["failure"] = describeFailure(failure_);
+  if (!extra_.empty()) {
+    json a = json::array();
+    for (const VioFailure& f : extra_) a.push_back(describeFailure(f));
+    v["failures"] = a;  // the extra ones (SynthOptions::vio_failures_per_minute), after "failure"
   }
-  v["failure"] = f;
   return v;
 }
 

@@ -9,8 +9,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "uni_nav/synth/recording.h"
+#include "uni_nav/trajectory/source.h"
 
 using uni_nav::synth::SynthOptions;
 
@@ -43,6 +45,12 @@ options:
   --audio               add /audio (16 kHz mono pcm-s16)
   --pedestrians         add moving pedestrians
   --no-tum              do not write FILE.tum (the attachment is always written)
+  --occlude S:D         cover the camera from S for D seconds: RGB dark, LiDAR near-range  (repeatable)
+  --carry S:D           carry the rollator from S for D seconds: lifted, tilted up, swinging (repeatable)
+  --vio-failures-per-minute R  more VIO failure segments (Poisson); 1.7 ~ 35 % of 12 s chunks (default 0)
+  --tum-rgbd DIR        also write the recording as a TUM RGB-D folder (rgb/, depth/ registered to the RGB,
+                        rgb.txt, depth.txt, groundtruth.txt, intrinsics.txt; DIR.partial renamed)
+  --tum-rgbd-rate HZ    frames of the TUM folder: every frame (0) or a selection at HZ      (default 0)
   --quiet               no progress on stderr
   --help                this text
 
@@ -71,6 +79,8 @@ int usage(const std::string& error) {
 int main(int argc, char** argv) {
   SynthOptions o;
   bool quiet = false;
+  std::string tum_rgbd_dir;
+  double tum_rgbd_rate = 0.0;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i], value;
     bool has_value = false;
@@ -103,6 +113,22 @@ int main(int argc, char** argv) {
       o.write_tum = false;
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--occlude" || a == "--carry") {
+      std::vector<uni_nav::synth::TimeSpan> sp;
+      if (!next(&v) || !uni_nav::synth::parseSpans(v, &sp) || sp.size() != 1)
+        return usage(a + " needs START:DURATION in seconds");
+      (a == "--occlude" ? o.occlusions : o.carries).push_back(sp[0]);
+    } else if (a == "--vio-failures-per-minute" || a == "--tum-rgbd-rate") {
+      if (!next(&v) || !parseDouble(v.c_str(), &d)) return usage(a + " needs a number");
+      if (a == "--tum-rgbd-rate") {
+        if (!(d >= 0.0 && d <= 60.0)) return usage("--tum-rgbd-rate must be in [0, 60]");
+        tum_rgbd_rate = d;
+      } else {
+        o.vio_failures_per_minute = d;
+      }
+    } else if (a == "--tum-rgbd") {
+      if (!next(&v) || v.empty()) return usage("--tum-rgbd needs a folder");
+      tum_rgbd_dir = v;
     } else if (a == "--out") {
       if (!next(&v) || v.empty()) return usage("--out needs a file name");
       o.out_path = v;
@@ -158,6 +184,15 @@ int main(int argc, char** argv) {
                  " messages)%s%s in %.1f s (%.3f s per recorded s), peak RSS %ld MiB\n",
                  o.out_path.c_str(), bytes, report.frames, report.messages, report.tum_path.empty() ? "" : " and ",
                  report.tum_path.c_str(), wall, wall / o.duration_s, ru.ru_maxrss / 1024);
+  }
+  if (!tum_rgbd_dir.empty()) {
+    int frames = 0;
+    const uni_nav::mcap::Status ts = uni_nav::trajectory::exportTumRgbd(o.out_path, tum_rgbd_dir, tum_rgbd_rate, &frames);
+    if (!ts) {
+      std::fprintf(stderr, "uni_synth: --tum-rgbd: %s\n", ts.describe().c_str());
+      return kExitFailure;
+    }
+    if (!quiet) std::fprintf(stderr, "uni_synth: wrote the TUM RGB-D folder %s (%d frames)\n", tum_rgbd_dir.c_str(), frames);
   }
   return kExitOk;
 }

@@ -10,10 +10,15 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
+#include <vector>
 
+#include "uni_nav/mcap/records.h"
 #include "uni_nav/mcap/status.h"
 #include "uni_nav/synth/render.h"
+#include "uni_nav/synth/route.h"
+#include "uni_nav/synth/scene.h"
 
 namespace uni_nav {
 namespace synth {
@@ -36,8 +41,44 @@ struct SynthOptions {
   int jpeg_quality = 85;
   bool write_tum = true;  ///< the TUM file beside the .mcap (it is attached in any case)
 
+  // Events that make a recording unusable for trajectory recovery (docs/synthetic-recordings.md, "Events"); all off
+  // by default (the files of the options above do not change). Times in s since the start.
+  /// The camera covered (a hand over the lens): RGB dark, LiDAR near-range (2-9 cm, medium confidence).
+  std::vector<TimeSpan> occlusions;
+  /// The rollator carried (no wheel contact): lifted 0.35 m, tilted to look 70 degrees up, swinging, bobbing with
+  /// the carrier's steps; lifted and set down over 1 s each. Changes the trajectory (ground truth, VIO, IMU, images).
+  std::vector<TimeSpan> carries;
+  /// Extra VIO failure segments (frozen or jump, 2-4 s, while walking) at this rate (Poisson), per minute, [0, 30];
+  /// 1.7 makes about 35 % of 12 s chunks contain a failure (the paper: 34.9 % of VIO chunks implausible).
+  double vio_failures_per_minute = 0.0;
+
   uni_nav::mcap::Status validate() const;
 };
+
+/// The street, the route and the pedestrians of a recording's options (what writeRecording renders).
+class SynthWorld {
+ public:
+  explicit SynthWorld(const SynthOptions& options);
+  const StreetScene& scene() const { return scene_; }
+  const Route& route() const { return route_; }
+  const Pedestrians& pedestrians() const { return pedestrians_; }
+  /// The scene of the frame at t (s since the start) as rendered: static street, and pedestrians if enabled.
+  void frame(double t, const Eigen::Vector3d& camera, FrameScene* out) const;
+
+ private:
+  bool with_pedestrians_;
+  StreetScene scene_;
+  Route route_;
+  Pedestrians pedestrians_;
+};
+
+/// The options a recording was made with, from its metadata records "recording" (seed) and "uni_synth" (the rest).
+/// kInvalidArgument naming the key when one is missing or unreadable.
+uni_nav::mcap::Status optionsFromMetadata(const uni_nav::mcap::KeyValueMap& recording,
+                                          const uni_nav::mcap::KeyValueMap& uni_synth, SynthOptions* out);
+/// "start:duration,start:duration" <-> spans (s); false for malformed text.
+bool parseSpans(const std::string& text, std::vector<TimeSpan>* out);
+std::string formatSpans(const std::vector<TimeSpan>& spans);
 
 struct SynthReport {
   uint64_t frames = 0;

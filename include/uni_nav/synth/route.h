@@ -20,9 +20,17 @@
 namespace uni_nav {
 namespace synth {
 
+/// An interval of time, s since the start of the recording.
+struct TimeSpan {
+  double start_s = 0, duration_s = 0;
+  double end_s() const { return start_s + duration_s; }
+};
+
 struct RouteOptions {
   double camera_height_m = 0.40;  ///< above the walked surface (rollator 0.40, wheelchair 0.80)
   double duration_s = 60.0;       ///< the route is scripted at least this long (plus a margin)
+  /// The rollator carried during these spans: the camera lifted, tilted up and swinging (SynthOptions::carries).
+  std::vector<TimeSpan> carries;
 };
 
 /// A segment of exactly zero speed.
@@ -66,6 +74,8 @@ class Route {
   const std::vector<RouteEvent>& events() const { return events_; }
   /// True inside a hold (speed exactly 0).
   bool isStopped(double t) const;
+  /// How far the rollator is carried at t: 0 on its wheels, 1 carried (smooth ramps of 1 s at both ends).
+  double carried(double t) const;
 
   /// scene.json "route": stops and events that start before `duration_s`. Times are given relative ("_rel") and on
   /// the recording clock (+ clock_start_s).
@@ -107,6 +117,7 @@ class Route {
   double cur_s_ = 0, cur_th_ = 0;
   Eigen::Vector2d cur_p_ = Eigen::Vector2d::Zero();
   double camera_height_ = 0.4, cruise_speed_ = 1.15, pitch_deg_ = 8.0;
+  std::vector<TimeSpan> carries_;
   // Walking sway: amplitudes (m, rad) and phases, phase driven by distance (step length).
   double step_length_ = 0.62;
   double a_surge_ = 0, a_lateral_ = 0, a_bob_ = 0, a_yaw_ = 0, a_pitch_ = 0, a_roll_ = 0;

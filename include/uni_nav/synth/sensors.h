@@ -64,16 +64,20 @@ struct VioFailure {
 /// random walk) and a position random walk, so the error grows with distance (about 1 %) and not while standing.
 class VioSimulator {
  public:
-  VioSimulator(uint64_t seed, const Route& route, double duration_s, double fps);
+  /// `extra_failures_per_minute` > 0: more failure segments after the first (Poisson, from their own random
+  /// stream; SynthOptions::vio_failures_per_minute).
+  VioSimulator(uint64_t seed, const Route& route, double duration_s, double fps, double extra_failures_per_minute = 0.0);
   /// arkit_world_from_arkit_cam for frame `frame` at time t, given the true world_from_optical. Frames in order.
   Eigen::Isometry3d step(int64_t frame, double t, const Eigen::Isometry3d& world_from_optical);
   const VioFailure& failure() const { return failure_; }
+  const std::vector<VioFailure>& extraFailures() const { return extra_; }
   const Eigen::Isometry3d& arkitWorldFromWorld() const { return a_from_w_; }
   nlohmann::ordered_json describe(double clock_start_s) const;
 
  private:
   Rng rng_;
   VioFailure failure_;
+  std::vector<VioFailure> extra_;
   Eigen::Isometry3d a_from_w_ = Eigen::Isometry3d::Identity();
   double scale_error_ = 0, yaw_per_m_ = 0, yaw_walk_ = 0, pos_walk_ = 0, jitter_ = 0;
   bool started_ = false;

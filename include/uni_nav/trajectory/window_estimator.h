@@ -17,6 +17,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,9 @@ struct Frame {
   uint64_t stamp_ns = 0;    ///< capture time on the recording clock (the RGB message's log time), ns
   cv::Mat rgb;              ///< CV_8UC3 BGR, decoded from the recorded JPEG at full size
   PinholeIntrinsics rgb_K;  ///< of `rgb`
+  /// The recorded compressed image (JPEG) when the source has one (also when `rgb` is not decoded); else null.
+  std::shared_ptr<const std::vector<uint8_t>> rgb_encoded;
+  std::string rgb_format;  ///< "jpeg", "png" (of rgb_encoded)
 
   /// The phone's LiDAR depth nearest in time (within the selection's tolerance), empty if none.
   cv::Mat lidar_depth;          ///< CV_32FC1 metres, NaN where the recording marked it invalid
@@ -56,6 +60,11 @@ struct Frame {
   /// REP-103 world of the recording reader (x forward at the start, y left, z up = against gravity).
   bool has_vio = false;
   Eigen::Isometry3d vio_world_from_camera = Eigen::Isometry3d::Identity();
+
+  /// The IMU at rest around this frame (recording IMU, +-0.5 s, no rotation, specific force ~ g): the unit vector
+  /// against gravity in the camera optical frame (the pipeline's fallback gravity when there is no VIO).
+  bool imu_at_rest = false;
+  Eigen::Vector3d imu_up_camera = Eigen::Vector3d::Zero();
 };
 
 /// What an estimator returns for one window: one entry per input frame, in input order.

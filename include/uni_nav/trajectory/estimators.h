@@ -1,0 +1,45 @@
+// The registry of window estimators (backends) of trajectory recovery: a name -> a WindowEstimator.
+//   da3   Depth Anything 3 predictions made on a GPU machine, read from files (da3_estimator.h)
+//   mono  up-to-scale monocular estimator on the CPU (mono_estimator.h)
+//   rgbd  metric RGB-D odometry, OpenCV rgbd (rgbd_estimator.h)
+//   vio   the phone's ARKit VIO with a walking plausibility check (vio_estimator.h)
+// Adding a backend: its header + src/trajectory/<name>_estimator.cpp (listed in cmake/trajectory.cmake), its
+// options as a field of EstimatorOptions, one branch in makeEstimator() (src/trajectory/estimators.cpp: "Backends
+// are created here") and its name in estimatorNames(). ROS-free.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "uni_nav/trajectory/vio_check.h"
+#include "uni_nav/trajectory/window_estimator.h"
+
+namespace uni_nav {
+namespace trajectory {
+
+struct EstimatorOptions {
+  // da3
+  std::string da3_dir;                ///< the per-window prediction folders (da3_estimator.h)
+  double da3_stamp_tolerance_s = 0.002;  ///< a prediction's frame stamp may differ from the frame's by this, s
+  // vio
+  bool vio_check_plausibility = true;  ///< windows whose VIO is implausible for walking fail
+  VioCheckOptions vio_check;
+  bool vio_lidar_depth = true;  ///< the LiDAR depth is the window's depth (the anchor then checks scale ~1)
+  // mono, rgbd: their options structs go here.
+
+  /// Backend options as "name=value" ("vio.check_plausibility=false", "da3.stamp_tolerance_s=0.01"): applied by
+  /// makeEstimator() to the fields above (or the backend's own), an unknown name is an error naming the known ones.
+  std::vector<std::pair<std::string, std::string>> params;
+};
+
+/// "da3", "mono", "rgbd", "vio".
+std::vector<std::string> estimatorNames();
+
+/// The backend of that name with these options. kInvalidArgument for an unknown name, a bad param or invalid
+/// options (every problem listed); kUnsupported for a backend not in this build.
+Status makeEstimator(const std::string& name, const EstimatorOptions& options, std::unique_ptr<WindowEstimator>* out);
+
+}  // namespace trajectory
+}  // namespace uni_nav

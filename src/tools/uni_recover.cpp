@@ -1,0 +1,172 @@
+// uni_recover: metric trajectory recovery from a phone recording (the paper's DA3+Anchor pipeline).
+// `uni_recover --help`; docs/trajectory-recovery.md. main() parses arguments and calls the library (recover.h).
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "trajectory_cli.h"
+#include "uni_nav/trajectory/recover.h"
+
+namespace tr = uni_nav::trajectory;
+namespace cli = uni_nav::trajectory::cli;
+
+namespace {
+
+const char* kUsage = R"(uni_recover: metric camera trajectories from a phone recording (DA3 + LiDAR anchor)
+
+usage: uni_recover INPUT --backend da3|mono|rgbd|vio --out PREFIX [options]
+       uni_recover INPUT --export-windows DIR [options]
+
+INPUT is a phone recording (.mcap, docs/recording-profile.md) or a TUM RGB-D dataset folder (rgb.txt, depth.txt,
+16-bit depth PNGs at 5000 per metre). Frames are selected at 4 Hz by capture time, cut into windows of 48 frames
+(12 shared with the previous window), estimated by the backend, chained by Sim(3) alignment over the shared
+frames (joins whose RMS disagreement is too large relative to the motion start a new segment), and each segment
+gets one metric scale from the LiDAR depth (segments without enough LiDAR support are rejected, with the reason).
+
+Outputs (written as .partial, renamed when complete):
+  PREFIX.seg<N>.tum     per accepted segment N (N counts all candidate segments): t tx ty tz qx qy qz qw, the
+                        camera optical frame in a REP-103 world (z up, x = the first camera's heading, origin =
+                        the first camera), metres, t on the recording clock
+  PREFIX.report.json    every decision: windows, joins (RMS), segments (scale, support, reasons), VIO plausibility
+  PREFIX.report.md      a short summary
+  PREFIX.vio.tum        with --write-vio: the recording's raw VIO at the selected frames
+
+backends:
+  da3    Depth Anything 3 predictions per window from --da3-dir DIR (scripts/da3_predict.py on a GPU machine, or
+         uni_da3_synth for DA3-like ones from a uni_synth recording)
+  mono   monocular up-to-scale estimator (CPU)
+  rgbd   metric RGB-D odometry (OpenCV rgbd) on RGB + LiDAR depth
+  vio    the phone's VIO, windows implausible for walking rejected
+
+options:
+  --backend NAME          the window estimator                                                (required)
+  --out PREFIX            output prefix (folders are created)                                 (required)
+  --da3-dir DIR           da3: the per-window prediction folders
+  --export-windows DIR    instead of recovering: write each window's frames (DIR/window_N/window.json + frames/)
+                          for scripts/da3_predict.py
+  --set NAME=VALUE        a pipeline option, e.g. --set anchor.near_range_m=0.3 (repeatable; --list-options)
+  --param NAME=VALUE      a backend option, e.g. --param vio.check_plausibility=false (repeatable)
+  --profile FILE          recording profile YAML (default: the built-in default profile)
+  --tum-intrinsics FX,FY,CX,CY   TUM RGB-D input: the camera (else DIR/intrinsics.txt)
+  --tum-depth-scale S     TUM RGB-D input: depth units per metre                             (default 5000)
+  --write-vio             also write PREFIX.vio.tum
+  --list-options          print every --set option with its default and exit
+  --quiet                 no progress on stderr
+  --help                  this text
+
+Exit status: 0 ok (also when every segment is rejected: the report says why), 1 failure, 2 unreadable input,
+64 usage.
+)";
+
+int usage(const std::string& error) {
+  std::fprintf(stderr, "uni_recover: %s\n(see uni_recover --help)\n", error.c_str());
+  return cli::kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  tr::RecoverJob job;
+  std::string export_dir;
+  bool quiet = false;
+  cli::Args args(argc, argv);
+  while (args.next()) {
+    const std::string a = args.name();
+    std::string v, error;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return cli::kExitOk;
+    } else if (a == "--list-options") {
+      const nlohmann::ordered_json j = tr::RecoveryOptions().toJson();
+      for (auto it = j.begin(); it != j.end(); ++it) std::printf("%s=%s\n", it.key().c_str(), it.value().dump().c_str());
+      return cli::kExitOk;
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (a == "--write-vio") {
+      job.write_vio = true;
+    } else if (a == "--backend" || a == "--out" || a == "--da3-dir" || a == "--export-windows" || a == "--profile") {
+      if (!args.value(&v) || v.empty()) return usage(a + " needs a value");
+      if (a == "--backend") job.backend = v;
+      if (a == "--out") job.out_prefix = v;
+      if (a == "--da3-dir") job.estimator.da3_dir = v;
+      if (a == "--export-windows") export_dir = v;
+      if (a == "--profile") job.source.profile_path = v;
+    } else if (a == "--set") {
+      if (!args.value(&v) || !cli::setOption(v, &job.options, &error)) return usage(error.empty() ? "--set needs NAME=VALUE" : error);
+    } else if (a == "--param") {
+      std::string k, val;
+      if (!args.value(&v) || !cli::keyValue(v, &k, &val)) return usage("--param needs NAME=VALUE");
+      job.estimator.params.emplace_back(k, val);
+    } else if (a == "--tum-intrinsics") {
+      std::vector<double> k;
+      if (!args.value(&v) || !cli::numbers(v, &k) || k.size() != 4) return usage("--tum-intrinsics needs FX,FY,CX,CY");
+      job.source.tum_rgb_K = tr::PinholeIntrinsics{1, 1, k[0], k[1], k[2], k[3]};
+    } else if (a == "--tum-depth-scale") {
+      double d;
+      if (!args.value(&v) || !cli::number(v, &d)) return usage("--tum-depth-scale needs a number");
+      job.source.tum_depth_scale = d;
+    } else if (a.rfind("-", 0) == 0) {
+      return usage("unknown option '" + a + "'");
+    } else if (job.input.empty()) {
+      job.input = a;
+    } else {
+      return usage("more than one input ('" + job.input + "', '" + a + "')");
+    }
+  }
+  if (job.input.empty()) return usage("no input recording");
+  const std::vector<std::string> problems = job.options.validate();
+  if (!problems.empty()) return usage(cli::joined(problems));
+  const std::vector<std::string> sp = job.source.validate();
+  if (!sp.empty()) return usage(cli::joined(sp));
+
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  auto wall = [&]() { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  auto progress = [&](double done, double total, const nlohmann::ordered_json& s) {
+    if (quiet) return;
+    const double pct = total > 0 ? 100.0 * done / total : 0.0;
+    if (s.contains("segments")) {
+      std::fprintf(stderr, "uni_recover: %.0f / %.0f s read (%.0f%%), %d windows, %d segments decided, %.0f s\n", done,
+                   total, pct, s["windows"].value("total", 0), s["segments"].value("candidates", 0), wall());
+    } else {
+      std::fprintf(stderr, "uni_recover: %.0f / %.0f s read (%.0f%%), %d windows, %.0f s\n", done, total, pct,
+                   s.value("windows", 0), wall());
+    }
+  };
+
+  if (!export_dir.empty()) {
+    int windows = 0;
+    bool input_error = false;
+    const tr::Status st = tr::exportWindows(job.input, export_dir, job.options, job.source, progress, &windows, &input_error);
+    if (!st) {
+      std::fprintf(stderr, "uni_recover: %s\n", st.describe().c_str());
+      return input_error ? cli::kExitBadInput : cli::kExitFailure;
+    }
+    if (!quiet) std::fprintf(stderr, "uni_recover: wrote %d windows to %s in %.1f s\n", windows, export_dir.c_str(), wall());
+    return cli::kExitOk;
+  }
+  if (job.backend.empty()) return usage("--backend is required (da3, mono, rgbd, vio)");
+  if (job.out_prefix.empty()) return usage("--out is required");
+
+  tr::RecoverResult result;
+  const tr::Status st = tr::recoverTrajectory(job, progress, &result);
+  if (!st) {
+    std::fprintf(stderr, "uni_recover: %s\n", st.describe().c_str());
+    if (result.input_error) return cli::kExitBadInput;
+    return st.code == tr::StatusCode::kInvalidArgument ? cli::kExitUsage : cli::kExitFailure;
+  }
+  const nlohmann::ordered_json& r = result.report;
+  const nlohmann::ordered_json& in = r["input"];
+  if (!quiet) {
+    for (const auto& p : in["problems"]) std::fprintf(stderr, "uni_recover: input problem: %s\n", p.get<std::string>().c_str());
+    const double recorded = r["frames"].value("selected", 0) / job.options.selection.rate_hz;
+    const double w = wall();
+    std::fprintf(stderr,
+                 "uni_recover: %d of %d candidate segments accepted (%d frames); %s; %.1f s wall, %.1f recorded hours "
+                 "per hour, peak RSS %ld MiB\n",
+                 result.accepted, result.candidates, r["summary"]["segments"].value("frames_recovered", 0),
+                 (job.out_prefix + ".report.json").c_str(), w, w > 0 ? recorded / w : 0.0, cli::peakRssMiB());
+  }
+  return cli::kExitOk;
+}
