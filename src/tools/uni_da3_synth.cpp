@@ -36,7 +36,7 @@ options:
   --depth-noise X           smooth multiplicative depth error                               (default 0.03)
   --depth-white-noise X     white multiplicative depth error                                (default 0.01)
   --depth-scale-jitter X    per window, depth scale vs pose scale                           (default 0.01)
-  --corrupt-window N        shift the first half of window N by --corrupt-jump M sideways   (repeatable)
+  --corrupt-window N        shift frames 6 .. 23 of window N by --corrupt-jump M sideways   (repeatable)
   --corrupt-jump M          (default 1.0)
   --set NAME=VALUE          the pipeline's selection / window options (as uni_recover --set)
   --quiet                   no progress on stderr

@@ -188,7 +188,7 @@ Status generateDa3Like(const std::string& recording, const std::string& root, co
         c += 0.5 * Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal());
         R = R * smallRotation(&rng, 20.0 * M_PI / 180.0);
       }
-      if (corrupt && i < m) c += so.corrupt_jump_m * (ref_from_cam.linear() * Eigen::Vector3d::UnitX());
+      if (corrupt && i >= 6 && i < m) c += so.corrupt_jump_m * (ref_from_cam.linear() * Eigen::Vector3d::UnitX());
       Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();  // the prediction's world
       world_from_cam.linear() = gauge.linear() * R;
       world_from_cam.translation() = gauge.linear() * (s_w * c) + s_w * gauge.translation();

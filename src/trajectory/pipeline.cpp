@@ -444,7 +444,7 @@ struct Recovery::Impl {
     const double dur = seconds(s.t_end_ns) - seconds(s.t_start_ns);
     if (gap) {
       s.reason = "no_metric_support: " + std::to_string(s.frames) + fmt(" frames (%.1f s) in a row", dur) +
-                 " without LiDAR support" + why();
+                 " without LiDAR support" + (a == 0 || b + 1 == frames.size() ? " at an end of a chain" : "") + why();
     } else if (s.posed_frames < o.segments.min_frames) {
       s.reason = "too_short: " + std::to_string(s.posed_frames) + " frames with poses (minimum " +
                  std::to_string(o.segments.min_frames) + ")";
@@ -504,7 +504,8 @@ struct Recovery::Impl {
     if (!open) return Status::ok();
     open = false;
     tail.reset();
-    // Split at runs of unsupported frames of at least support_gap_frames (runs closer than that are one run).
+    // Split at runs of unsupported frames of at least support_gap_frames (runs closer than that are one run), and
+    // at the unsupported frames the segment starts or ends with: a segment starts and ends at supported frames.
     const size_t n = frames.size();
     const size_t gap = static_cast<size_t>(o.anchor.support_gap_frames);
     auto ok = [&](size_t i) { return frames[i].valid && frames[i].support.supported; };
@@ -516,7 +517,7 @@ struct Recovery::Impl {
       }
       size_t j = i;
       while (j < n && !ok(j)) ++j;
-      if (j - i >= gap) {
+      if (j - i >= gap || i == 0 || j == n) {
         if (!runs.empty() && i - runs.back().second < gap) {
           runs.back().second = j;
         } else {

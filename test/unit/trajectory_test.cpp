@@ -200,13 +200,14 @@ TEST(Selection, NearestFrameToEachTickWithinHalfAPeriod) {
   for (uint64_t t : in) offer(t);
   if (sel.finish()) chosen.push_back(cand);
   // Ticks every 250 ms from the first frame; each takes the nearest frame (within a half period).
-  ASSERT_EQ(chosen.size(), 9u + 4u);
+  ASSERT_EQ(chosen.size(), 9u + 5u);
   for (size_t i = 0; i < 8; ++i) EXPECT_NEAR(chosen[i] * 1e-9, 1.0 + 0.25 * i, 1.0 / 60.0 + 1e-9) << i;
   EXPECT_NEAR(chosen[8] * 1e-9, 1.0 + 59.0 / 30.0, 1e-9);  // the 3.0 s tick takes the last frame, 33 ms early
   // The gap: ticks 3.25 .. 4.25 s are skipped (no frame within 125 ms), selection resumes at 4.5 s.
   EXPECT_EQ(sel.skippedTicks(), 5u);
   EXPECT_NEAR(chosen[9] * 1e-9, 4.5, 1e-9);
   EXPECT_NEAR(chosen[12] * 1e-9, 5.25, 1.0 / 60.0 + 1e-9);
+  EXPECT_NEAR(chosen[13] * 1e-9, 4.5 + 29.0 / 30.0, 1e-9);  // the 5.5 s tick: the last frame
   for (size_t i = 1; i < chosen.size(); ++i) EXPECT_GT(chosen[i], chosen[i - 1]);
 }
 
@@ -272,7 +273,9 @@ TEST(Selection, FromTheRecordingAt4HzPairedWithDepthAndVioOfTheSameInstant) {
     const Frame& f = frames[i];
     EXPECT_EQ(f.index, static_cast<int64_t>(i));
     // 30 Hz frames nearest to ticks every 0.25 s: within half a frame.
-    if (i + 1 < frames.size()) EXPECT_NEAR((f.stamp_ns - t0) * 1e-9, 0.25 * i, 1.0 / 60.0 + 1e-6) << i;
+    if (i + 1 < frames.size()) {
+      EXPECT_NEAR((f.stamp_ns - t0) * 1e-9, 0.25 * i, 1.0 / 60.0 + 1e-6) << i;
+    }
     ASSERT_TRUE(f.hasLidar()) << i;
     EXPECT_EQ(f.lidar_depth.cols, 256);
     EXPECT_EQ(f.lidar_depth.rows, 192);
@@ -321,34 +324,37 @@ TEST(Anchor, ResamplesBetweenGridsAndExcludesInvalidNearSaturatedLowConfidence) 
   EXPECT_NEAR(fsup.ratio, 1.0 / s, 0.02 / s);  // nearest-pixel resampling of a slanted plane
   EXPECT_EQ(fsup.predicted_pixels, 168 * 98);
   EXPECT_EQ(fsup.outside, 0);
-  // Bad LiDAR pixels with wildly wrong values, in four kinds over half the image: excluded, ratio unchanged.
-  cv::Mat bad = lidar.clone(), bconf = conf.clone();
-  for (int v = 0; v < 192; ++v) {
-    for (int u = 0; u < 256; ++u) {
-      const int kind = (u + 3 * v) % 8;
-      if (kind == 0) bad.at<float>(v, u) = std::numeric_limits<float>::quiet_NaN();
-      if (kind == 1) bad.at<float>(v, u) = 0.05f;   // near range
-      if (kind == 2) bad.at<float>(v, u) = 4.95f;   // saturated
-      if (kind == 3) {
-        bad.at<float>(v, u) = 30.0f;
-        bconf.at<uint8_t>(v, u) = 0;  // low confidence
-      }
+  // Bad LiDAR pixels of one kind over 60 % of the image, with values that would pull the median: excluded, the
+  // ratio unchanged; without that exclusion the ratio is wrong (the test can fail).
+  struct Kind {
+    const char* name;
+    float value;
+    bool low_confidence;
+  };
+  for (const Kind& k : {Kind{"near", 0.05f, false}, Kind{"saturated", 4.95f, false}, Kind{"low confidence", 30.0f, true},
+                        Kind{"invalid", std::numeric_limits<float>::quiet_NaN(), false}}) {
+    cv::Mat bad = lidar.clone(), bconf = conf.clone();
+    for (int v = 0; v < 192; ++v)
+      for (int u = 0; u < 256; ++u)
+        if ((u + 3 * v) % 5 < 3) {
+          bad.at<float>(v, u) = k.value;
+          if (k.low_confidence) bconf.at<uint8_t>(v, u) = 0;
+        }
+    const FrameSupport fb = frameSupport(bad, bconf, lk, pred, pk, cv::Mat(), o);
+    ASSERT_TRUE(fb.supported) << k.name;
+    EXPECT_NEAR(fb.ratio, 1.0 / s, 0.02 / s) << k.name;
+    EXPECT_NEAR(fb.valid_pixels, 0.4 * 168 * 98, 0.05 * 168 * 98) << k.name;
+    const int excluded = std::string(k.name) == "near" ? fb.near : std::string(k.name) == "saturated" ? fb.saturated
+                         : std::string(k.name) == "invalid" ? fb.invalid : fb.low_confidence;
+    EXPECT_NEAR(excluded, 0.6 * 168 * 98, 0.05 * 168 * 98) << k.name;
+    AnchorOptions loose = o;
+    loose.near_range_m = 0.0;
+    loose.saturation_m = 1e9;
+    loose.min_confidence = 0;
+    if (std::string(k.name) != "invalid") {
+      EXPECT_GT(std::fabs(frameSupport(bad, bconf, lk, pred, pk, cv::Mat(), loose).ratio - 1.0 / s), 0.2 / s) << k.name;
     }
   }
-  FrameSupport fb = frameSupport(bad, bconf, lk, pred, pk, cv::Mat(), o);
-  ASSERT_TRUE(fb.supported);
-  EXPECT_NEAR(fb.ratio, 1.0 / s, 0.02 / s);
-  EXPECT_GT(fb.invalid, 1000);
-  EXPECT_GT(fb.near, 1000);
-  EXPECT_GT(fb.saturated, 1000);
-  EXPECT_GT(fb.low_confidence, 1000);
-  EXPECT_NEAR(fb.valid_pixels, 0.5 * 168 * 98, 0.05 * 168 * 98);
-  // Without the exclusions the ratio would be wrong (the test can fail).
-  AnchorOptions loose = o;
-  loose.near_range_m = 0.0;
-  loose.saturation_m = 1e9;
-  loose.min_confidence = 0;
-  EXPECT_GT(std::fabs(frameSupport(bad, bconf, lk, pred, pk, cv::Mat(), loose).ratio - 1.0 / s), 0.05 / s);
   // All near-range (a covered lens): no support.
   cv::Mat hand(192, 256, CV_32FC1, cv::Scalar(0.04));
   EXPECT_FALSE(frameSupport(hand, conf, lk, pred, pk, cv::Mat(), o).supported);
@@ -458,7 +464,7 @@ TEST(Chain, BoundedErrorWithDa3LikeNoiseAndTheCrossingWaitStaysOneSegment) {
 }
 
 TEST(Chain, ACorruptedWindowIsRejectedAndStartsANewSegment) {
-  // Window 2's poses up to its middle frame (its overlap with window 1 among them) are shifted sideways by 1 m.
+  // Window 2's poses from its 6th frame (the middle of its overlap with window 1) to its middle jump by 1 m.
   const Recording& r = clean();
   Da3SynthOptions so = smallDa3(false);
   so.corrupt_windows = {2};

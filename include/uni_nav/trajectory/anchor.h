@@ -35,7 +35,8 @@ struct AnchorOptions {
   /// A run of at least this many consecutive frames without support splits a segment: the run becomes its own
   /// candidate segment (rejected: no_metric_support), the parts before and after are anchored separately; runs
   /// closer than this (a few supported frames between them) are one run. 2 s at 4 Hz: an occluded lens or a
-  /// carried rollator, not a moment looking at the sky. >= 1.
+  /// carried rollator, not a moment looking at the sky. Unsupported frames at either end of a chain are split off
+  /// the same way whatever their number (a segment starts and ends at supported frames). >= 1.
   int support_gap_frames = 8;
   /// Metric backends (rgbd, vio): a segment whose anchor scale differs from 1 by more than this share is rejected
   /// (metric_mismatch), [0, 1].

@@ -38,7 +38,9 @@ struct Da3SynthOptions {
   double dark_luma = 25.0;           ///< frames darker than this (mean of the grey image, 0-255) get garbage
   double min_surface_fraction = 0.05;  ///< frames with fewer pixels on a surface get garbage
   std::vector<int64_t> corrupt_windows;  ///< these windows get a corrupted pose (tests of join rejection)
-  double corrupt_jump_m = 1.0;        ///< the corruption: every frame before the middle shifted sideways by this
+  /// The corruption: frames 6 (the middle of the default overlap) to the middle of the window shifted sideways by
+  /// this: a pose jump inside the overlap with the previous window.
+  double corrupt_jump_m = 1.0;
   /// No noise at all (exact up to scale and gauge), for exactness tests.
   void noiseless();
   std::vector<std::string> validate() const;
