@@ -9,8 +9,11 @@ carried stretch was rejected; the share of clean windows scored; throughput (rec
 and peak memory of uni_recover against the recording's length.
 
 usage: bench_trajectory.py --bin DIR --work DIR [--seeds 11,12,13,14,15] [--duration 600]
-                           [--backends da3,vio] [--width 160 --height 90] [--memory-lengths 60]
-                           [--keep] [--out FILE.md]
+                           [--backends da3,vio] [--width 160 --height 90] [--fps 30] [--process-res 504]
+                           [--memory-lengths 60] [--memory-backends vio] [--keep] [--out FILE.md]
+
+A seed whose evaluations are already in WORK is not made again (an interrupted run resumes; --summarize only
+writes the tables from what is there).
 
 --bin is the folder with uni_synth, uni_da3_synth, uni_recover, uni_eval_traj (catkin_build/devel/lib/uni_nav).
 A 600 s recording at 160x90 is about 2 GB and takes a few minutes of one core to make; recordings are deleted
@@ -83,7 +86,8 @@ def rejected(reports):
 def events_rejected(report, intervals):
     """Each occluded / carried stretch (uni_eval_traj's intervals from scene.json): no accepted pose inside it (the
     carry's 1 s ramps excluded)."""
-    spans = [(e["t_start"], e["t_end"], "occluded") for e in intervals if e["kind"] == "occluded"]
+    eps = 1e-3  # the stamps and scene.json's times are the same clock, printed differently
+    spans = [(e["t_start"] + eps, e["t_end"] - eps, "occluded") for e in intervals if e["kind"] == "occluded"]
     spans += [(e["t_start"] + 1.0, e["t_end"] - 1.0, "carried") for e in intervals if e["kind"] == "carried"]
     out = []
     for a, b, kind in spans:
@@ -115,6 +119,10 @@ def main(argv):
     ap.add_argument("--width", type=int, default=160)
     ap.add_argument("--height", type=int, default=90)
     ap.add_argument("--memory-lengths", default="60", help="extra recording lengths (s) for peak memory vs length")
+    ap.add_argument("--memory-backends", default="vio", help="backends run on those (default %(default)s)")
+    ap.add_argument("--fps", type=float, default=30.0, help="uni_synth camera rate (10 makes recordings 3x faster)")
+    ap.add_argument("--process-res", type=int, default=504, help="uni_da3_synth depth grid (long side)")
+    ap.add_argument("--summarize", action="store_true", help="only the tables, from the evaluations in WORK")
     ap.add_argument("--keep", action="store_true")
     ap.add_argument("--out", default=None)
     a = ap.parse_args(argv)
@@ -133,7 +141,7 @@ def main(argv):
     def recording(seed, duration, events=True):
         rec = os.path.join(a.work, "rec_%d_%d.mcap" % (seed, duration))
         cmd = [tool["uni_synth"], "--out", rec, "--seed", seed, "--duration", duration, "--width", a.width,
-               "--height", a.height, "--render-scale", 1, "--quiet"]
+               "--height", a.height, "--render-scale", 1, "--fps", a.fps, "--quiet"]
         if events:
             cmd += ["--occlude", "%g:6" % round(0.3 * duration), "--carry", "%g:8" % round(0.65 * duration),
                     "--vio-failures-per-minute", 1.7]
@@ -141,13 +149,29 @@ def main(argv):
         synth_wall.append(w)
         return rec
 
+    perf_file = os.path.join(a.work, "perf.json")
+    saved = json.load(open(perf_file)) if os.path.exists(perf_file) else {"perf": {}, "memory": [], "synth_wall": []}
     for seed in seeds:
         d = int(a.duration)
+        ev_files = {b: os.path.join(a.work, "eval", "%s_%d.json" % (b, seed)) for b in backends}
+        if a.summarize or all(os.path.exists(f) for f in ev_files.values()):
+            for b in backends:
+                with open(ev_files[b]) as f:
+                    evals[b].append(json.load(f))
+                with open(os.path.join(a.work, "out", "%s_%d.report.json" % (b, seed))) as f:
+                    reports[b].append(json.load(f))
+                event_checks[b].extend(events_rejected(reports[b][-1], evals[b][-1]["intervals"]))
+                if b == "vio":
+                    with open(os.path.join(a.work, "eval", "rawvio_%d.json" % seed)) as f:
+                        evals["raw VIO"].append(json.load(f))
+                perf[b] += [tuple(x) for x in saved["perf"].get("%s_%d" % (b, seed), [])]
+            continue
         rec = recording(seed, d)
         gt = rec[:-5] + ".tum"
         da3 = os.path.join(a.work, "da3_%d" % seed)
         if "da3" in backends:
-            run([tool["uni_da3_synth"], rec, "--out", da3, "--seed", seed, "--quiet"], log)
+            run([tool["uni_da3_synth"], rec, "--out", da3, "--seed", seed, "--process-res", a.process_res,
+                 "--quiet"], log)
         for b in backends:
             out = os.path.join(a.work, "out", "%s_%d" % (b, seed))
             cmd = [tool["uni_recover"], rec, "--backend", b, "--out", out]
@@ -157,20 +181,24 @@ def main(argv):
                 cmd += ["--write-vio"]
             p, w = run(cmd, log)
             perf[b].append((d, w, peak_rss(p.stderr)))
+            saved["perf"]["%s_%d" % (b, seed)] = [perf[b][-1]]
             with open(out + ".report.json") as f:
                 rep = json.load(f)
             reports[b].append(rep)
-            ev = os.path.join(a.work, "eval", "%s_%d" % (b, seed))
-            run([tool["uni_eval_traj"], out, "--gt", gt, "--scene", rec, "--out", ev, "--method", b, "--quiet"], log)
-            with open(ev + ".json") as f:
-                evals[b].append(json.load(f))
             if b == "vio":
                 evr = os.path.join(a.work, "eval", "rawvio_%d" % seed)
                 run([tool["uni_eval_traj"], out + ".vio.tum", "--gt", gt, "--scene", rec, "--out", evr, "--method",
                      "raw VIO", "--quiet"], log)
                 with open(evr + ".json") as f:
                     evals["raw VIO"].append(json.load(f))
+            ev = os.path.join(a.work, "eval", "%s_%d" % (b, seed))
+            run([tool["uni_eval_traj"], out, "--gt", gt, "--scene", rec, "--out", ev, "--method", b, "--quiet"], log)
+            with open(ev + ".json") as f:
+                evals[b].append(json.load(f))
             event_checks[b].extend(events_rejected(rep, evals[b][-1]["intervals"]))
+        saved["synth_wall"] = saved.get("synth_wall", []) + synth_wall[-1:]
+        with open(perf_file, "w") as f:
+            json.dump(saved, f)
         if not a.keep:
             for p in (rec, gt):
                 os.remove(p)
@@ -179,18 +207,25 @@ def main(argv):
     if "vio" not in backends:
         del evals["raw VIO"]
 
-    # Peak memory against the length (the vio backend, and da3 when asked: they read the whole recording).
-    for L in [int(x) for x in a.memory_lengths.split(",") if x]:
-        rec = recording(100 + L, L)
-        for b in backends:
+    # Peak memory against the length (the recordings are read whole: this shows whether memory grows with them).
+    for L in [int(x) for x in a.memory_lengths.split(",") if x] if not a.summarize else []:
+        done = [m for m in saved["memory"] if m[1] == L]
+        if done:
+            memory += [tuple(m) for m in done]
+            continue
+        rec = recording(100 + L, L, events=False)
+        for b in [x for x in a.memory_backends.split(",") if x]:
             out = os.path.join(a.work, "out", "mem_%s_%d" % (b, L))
             cmd = [tool["uni_recover"], rec, "--backend", b, "--out", out]
             if b == "da3":
                 da3 = os.path.join(a.work, "da3_mem_%d" % L)
-                run([tool["uni_da3_synth"], rec, "--out", da3, "--quiet"], log)
+                run([tool["uni_da3_synth"], rec, "--out", da3, "--process-res", a.process_res, "--quiet"], log)
                 cmd += ["--da3-dir", da3]
             p, w = run(cmd, log)
             memory.append((b, L, peak_rss(p.stderr), w))
+            saved["memory"].append(memory[-1])
+            with open(perf_file, "w") as f:
+                json.dump(saved, f)
             if b == "da3" and not a.keep:
                 shutil.rmtree(da3, ignore_errors=True)
         if not a.keep:
@@ -202,10 +237,10 @@ def main(argv):
 
     # The tables.
     md = ["# Trajectory recovery on uni_synth recordings", ""]
-    md.append("%d recordings of %g s (seeds %s) at %dx%d, each with a 6 s occluded and an 8 s carried stretch and "
-              "VIO failures at 1.7 per minute; windows of 12 s (48 frames at 4 Hz) one after the other, pooled over "
-              "the recordings (medians over all their windows)." % (len(seeds), a.duration, a.seeds, a.width,
-                                                                   a.height))
+    md.append("%d recordings of %g s (seeds %s) at %dx%d, %g fps, each with a 6 s occluded and an 8 s carried "
+              "stretch and VIO failures at 1.7 per minute; DA3-like predictions at %d px; windows of 12 s (48 frames "
+              "at 4 Hz) one after the other, pooled over the recordings (medians over all their windows)." % (
+                  len(seeds), a.duration, a.seeds, a.width, a.height, a.fps, a.process_res))
     md.append("")
     md.append("| Dataset | Method | Windows scored | Scale err. (%) | Metric ATE (m) | Clean windows scored | "
               "Segments rejected (why) |")
@@ -245,7 +280,7 @@ def main(argv):
         mem = sorted((L, rss) for bb, L, rss, _ in memory if bb == b)
         md.append("| %s | %.0f | %s |" % (b, median(rates), ", ".join("%d s: %s" % (L, rss) for L, rss in mem)))
         res["perf"][b] = {"recorded_hours_per_hour": median(rates)}
-    md += ["", "uni_synth: %.0f s wall per recording (median)." % median(synth_wall)]
+    md += ["", "uni_synth: %.0f s wall per recording (median)." % median(saved.get("synth_wall", []))]
     text = "\n".join(md) + "\n"
     out = a.out or os.path.join(a.work, "results.md")
     with open(out, "w") as f:

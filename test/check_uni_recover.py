@@ -288,26 +288,23 @@ class Tools(unittest.TestCase):
                 out_lines.append(line)
             return "\n".join(out_lines) + "\n"
 
-        no_depth = os.path.join(WORK, "no_depth.yaml")
-        with open(no_depth, "w") as f:
-            f.write(without(without(profile, "depth"), "confidence"))
-        out = os.path.join(WORK, "out", "nodepth")
-        run("uni_recover", REC, "--backend", "da3", "--da3-dir", da3, "--out", out, "--profile", no_depth,
-            "--quiet", expect=0)
-        r = report(out)
+        def recover_with(name, text):
+            path = os.path.join(WORK, name + ".yaml")
+            with open(path, "w") as f:
+                f.write(text)
+            out = os.path.join(WORK, "out", name)
+            run("uni_recover", REC, "--backend", "da3", "--da3-dir", da3, "--out", out, "--profile", path,
+                "--quiet", expect=0)
+            return report(out)
+
+        r = recover_with("no_depth", without(without(profile, "depth"), "confidence"))
         self.assertEqual(r["frames"]["with_lidar"], 0)
         self.assertTrue(r["segments"])
         for s in r["segments"]:
             self.assertFalse(s["accepted"])
             self.assertTrue(s["reason"].startswith("no_metric_support"), s["reason"])
         # Missing intrinsics: no calibration streams -> no LiDAR support either, said in the report.
-        no_cal = os.path.join(WORK, "no_cal.yaml")
-        with open(no_cal, "w") as f:
-            f.write(without(without(profile, "rgb_calibration"), "depth_calibration"))
-        out = os.path.join(WORK, "out", "nocal")
-        run("uni_recover", REC, "--backend", "da3", "--da3-dir", da3, "--out", out, "--profile", no_cal,
-            "--quiet", expect=0)
-        r = report(out)
+        r = recover_with("no_cal", without(without(profile, "rgb_calibration"), "depth_calibration"))
         self.assertGreater(r["input"]["without_lidar_intrinsics"], 0)
         self.assertFalse(any(s["accepted"] for s in r["segments"]))
         # Missing predictions: every window fails, the report says so, and the stale segment files of an earlier

@@ -42,6 +42,18 @@ class NoiseField {
   std::vector<double> lattice_;
 };
 
+// The first and last camera frame (at fps) inside a failure's [t_start, t_end).
+void setFailureFrames(VioFailure* f, double fps) {
+  for (int64_t k = 0;; ++k) {
+    const double t = static_cast<double>(std::llround(k * 1e9 / fps)) * 1e-9;
+    if (t >= f->t_end) break;
+    if (t >= f->t_start) {
+      if (f->frame_start < 0) f->frame_start = k;
+      f->frame_end = k;
+    }
+  }
+}
+
 }  // namespace
 
 Eigen::Matrix3d opticalFromArkitCamera() { return Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal(); }
@@ -154,14 +166,7 @@ VioSimulator::VioSimulator(uint64_t seed, const Route& route, double duration_s,
     failure_.kind = jump ? "jump" : "frozen";
     failure_.t_start = t0;
     failure_.t_end = std::min(t0 + len, duration_s - 1.0);
-    for (int64_t k = 0;; ++k) {
-      const double t = static_cast<double>(std::llround(k * 1e9 / fps)) * 1e-9;
-      if (t >= failure_.t_end) break;
-      if (t >= failure_.t_start) {
-        if (failure_.frame_start < 0) failure_.frame_start = k;
-        failure_.frame_end = k;
-      }
-    }
+    setFailureFrames(&failure_, fps);
     if (jump) {
       failure_.jump = Eigen::Vector3d(mag * std::cos(dir), mag * std::sin(dir), dz);
       failure_.jump_yaw_deg = yaw;
@@ -194,14 +199,7 @@ VioSimulator::VioSimulator(uint64_t seed, const Route& route, double duration_s,
         if (f.t_start < o.t_end + 1.0 && o.t_start < f.t_end + 1.0) clash = true;
       }
       if (clash) continue;
-      for (int64_t k = 0;; ++k) {
-        const double tk = static_cast<double>(std::llround(k * 1e9 / fps)) * 1e-9;
-        if (tk >= f.t_end) break;
-        if (tk >= f.t_start) {
-          if (f.frame_start < 0) f.frame_start = k;
-          f.frame_end = k;
-        }
-      }
+      setFailureFrames(&f, fps);
       if (f.frame_start < 0) continue;
       if (j) {
         f.jump = Eigen::Vector3d(m * std::cos(a), m * std::sin(a), z);

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "uni_nav/trajectory/npy.h"
+#include "uni_nav/trajectory/tum.h"
 
 namespace uni_nav {
 namespace trajectory {
@@ -19,17 +20,6 @@ using json = nlohmann::ordered_json;
 namespace fs = std::filesystem;
 
 namespace {
-
-Status writeText(const std::string& path, const std::string& text) {
-  const std::string partial = path + ".partial";
-  FILE* f = std::fopen(partial.c_str(), "wb");
-  if (!f) return Status(StatusCode::kIoError, partial + ": cannot create: " + std::strerror(errno));
-  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  if (std::fclose(f) != 0 || !ok) return Status(StatusCode::kIoError, partial + ": write failed");
-  if (std::rename(partial.c_str(), path.c_str()) != 0)
-    return Status(StatusCode::kIoError, "cannot rename " + partial + ": " + std::strerror(errno));
-  return Status::ok();
-}
 
 Status makeDirs(const std::string& dir) {
   std::error_code ec;
@@ -72,7 +62,7 @@ Status writeDa3WindowInput(const std::string& root, const Window& w, bool images
       const std::string path = dir + "/" + name;
       if (raw) {
         const std::string bytes(f.rgb_encoded->begin(), f.rgb_encoded->end());
-        if (!(st = writeText(path, bytes))) return st;
+        if (!(st = writeFileAtomically(path, bytes))) return st;
       } else if (!f.rgb.empty()) {
         if (!cv::imwrite(path, f.rgb)) return Status(StatusCode::kIoError, path + ": cannot write the image");
       } else {
@@ -85,7 +75,7 @@ Status writeDa3WindowInput(const std::string& root, const Window& w, bool images
   j["frames"] = frames;
   j["rgb_intrinsics"] = w.frames.empty() || !w.frames.front().rgb_K.valid() ? json(nullptr)
                                                                             : intrinsicsJson(w.frames.front().rgb_K);
-  return writeText(dir + "/window.json", j.dump(1) + "\n");
+  return writeFileAtomically(dir + "/window.json", j.dump(1) + "\n");
 }
 
 Status writeDa3Prediction(const std::string& root, int64_t window, const Da3Prediction& p) {
@@ -124,7 +114,7 @@ Status writeDa3Prediction(const std::string& root, int64_t window, const Da3Pred
   j["window"] = window;
   j["stamps_ns"] = p.stamps_ns;
   for (auto it = p.meta.begin(); it != p.meta.end(); ++it) j[it.key()] = it.value();
-  return writeText(dir + "/prediction.json", j.dump(1) + "\n");
+  return writeFileAtomically(dir + "/prediction.json", j.dump(1) + "\n");
 }
 
 Status readDa3Prediction(const std::string& root, int64_t window, Da3Prediction* out) {

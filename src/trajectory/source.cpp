@@ -381,15 +381,7 @@ struct ListEntry {
 };
 
 Status readList(const std::string& path, std::vector<ListEntry>* out) {
-  std::ifstream in(path);
-  if (!in) return Status(StatusCode::kIoError, path + ": cannot open: " + std::strerror(errno));
-  std::string line;
-  int no = 0;
-  while (std::getline(in, line)) {
-    ++no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const size_t a = line.find_first_not_of(" \t");
-    if (a == std::string::npos || line[a] == '#') continue;
+  Status st = forEachDataLine(path, [&](const std::string& line, int no) -> Status {
     std::istringstream ss(line);
     double t;
     ListEntry e;
@@ -397,9 +389,10 @@ Status readList(const std::string& path, std::vector<ListEntry>* out) {
       return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) + ": expected 'timestamp file'");
     e.stamp = static_cast<uint64_t>(std::llround(t * 1e9));
     out->push_back(e);
-  }
+    return Status::ok();
+  });
   std::stable_sort(out->begin(), out->end(), [](const ListEntry& x, const ListEntry& y) { return x.stamp < y.stamp; });
-  return Status::ok();
+  return st;
 }
 
 class TumSource : public FrameSource {

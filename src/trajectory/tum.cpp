@@ -14,8 +14,8 @@ namespace trajectory {
 using mcap::Status;
 using mcap::StatusCode;
 
-Status readTum(const std::string& path, std::vector<TumPose>* poses, std::vector<std::string>* comments) {
-  poses->clear();
+Status forEachDataLine(const std::string& path, const std::function<Status(const std::string&, int)>& on_line,
+                       std::vector<std::string>* comments) {
   std::ifstream in(path);
   if (!in) return Status(StatusCode::kIoError, path + ": cannot open: " + std::strerror(errno));
   std::string line;
@@ -23,38 +23,50 @@ Status readTum(const std::string& path, std::vector<TumPose>* poses, std::vector
   while (std::getline(in, line)) {
     ++no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    size_t a = line.find_first_not_of(" \t");
+    const size_t a = line.find_first_not_of(" \t");
     if (a == std::string::npos) continue;
     if (line[a] == '#') {
       if (comments) comments->push_back(line);
       continue;
     }
-    std::istringstream ss(line);
-    double v[8];
-    int k = 0;
-    while (k < 8 && ss >> v[k]) ++k;
-    std::string rest;
-    if (k != 8 || (ss >> rest)) {
-      return Status(StatusCode::kInvalidRecord,
-                    path + ": line " + std::to_string(no) + ": expected 't tx ty tz qx qy qz qw', got '" + line + "'");
-    }
-    for (double x : v)
-      if (!std::isfinite(x))
-        return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) + ": a value is not finite");
-    TumPose p;
-    p.t = v[0];
-    p.p = Eigen::Vector3d(v[1], v[2], v[3]);
-    p.q = Eigen::Quaterniond(v[7], v[4], v[5], v[6]);
-    const double n = p.q.norm();
-    if (std::fabs(n - 1.0) > 1e-2)
-      return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) + ": quaternion norm " +
-                                                    std::to_string(n) + " is not 1");
-    p.q.normalize();
-    if (!poses->empty() && p.t < poses->back().t)
-      return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) + ": time goes backwards");
-    poses->push_back(p);
+    Status st = on_line(line, no);
+    if (!st) return st;
   }
   return Status::ok();
+}
+
+Status readTum(const std::string& path, std::vector<TumPose>* poses, std::vector<std::string>* comments) {
+  poses->clear();
+  return forEachDataLine(
+      path,
+      [&](const std::string& line, int no) -> Status {
+        std::istringstream ss(line);
+        double v[8];
+        int k = 0;
+        while (k < 8 && ss >> v[k]) ++k;
+        std::string rest;
+        if (k != 8 || (ss >> rest)) {
+          return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) +
+                                                        ": expected 't tx ty tz qx qy qz qw', got '" + line + "'");
+        }
+        for (double x : v)
+          if (!std::isfinite(x))
+            return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) + ": a value is not finite");
+        TumPose p;
+        p.t = v[0];
+        p.p = Eigen::Vector3d(v[1], v[2], v[3]);
+        p.q = Eigen::Quaterniond(v[7], v[4], v[5], v[6]);
+        const double n = p.q.norm();
+        if (std::fabs(n - 1.0) > 1e-2)
+          return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) + ": quaternion norm " +
+                                                        std::to_string(n) + " is not 1");
+        p.q.normalize();
+        if (!poses->empty() && p.t < poses->back().t)
+          return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) + ": time goes backwards");
+        poses->push_back(p);
+        return Status::ok();
+      },
+      comments);
 }
 
 std::string tumLine(uint64_t ns, const Eigen::Isometry3d& T) {

@@ -58,7 +58,7 @@ struct Recording {
 
 const Recording& recording(const std::string& name, uint64_t seed, double duration,
                            const std::vector<synth::TimeSpan>& occlusions = {},
-                           const std::vector<synth::TimeSpan>& carries = {}) {
+                           const std::vector<synth::TimeSpan>& carries = {}, double vio_failures_per_minute = 0.0) {
   static std::map<std::string, Recording> made;
   auto it = made.find(name);
   if (it != made.end()) return it->second;
@@ -70,6 +70,7 @@ const Recording& recording(const std::string& name, uint64_t seed, double durati
   o.render_scale = 1.0;
   o.occlusions = occlusions;
   o.carries = carries;
+  o.vio_failures_per_minute = vio_failures_per_minute;
   o.out_path = tempDir() + "/" + name + ".mcap";
   Recording r;
   r.mcap = o.out_path;
@@ -569,6 +570,34 @@ TEST(VioBackend, FailsTheWindowsOfTheVioFailureAndReportsTheImplausibleShare) {
   VioEstimator raw(false, VioCheckOptions(), true);
   const PipelineRun r2 = runPipeline(r.mcap, &raw);
   for (const auto& w : r2.windows) EXPECT_EQ(w["status"], "ok");
+}
+
+TEST(VioBackend, MoreFrequentVioFailuresAreDeclaredAndFoundByTheCheck) {
+  const Recording& r = recording("vio_failures", 3, 40.0, {}, {}, 6.0);
+  ASSERT_TRUE(r.scene["vio"].contains("failures"));
+  std::vector<std::pair<double, double>> fails = {
+      {r.scene["vio"]["failure"]["t_start"].get<double>(), r.scene["vio"]["failure"]["t_end"].get<double>()}};
+  for (const auto& f : r.scene["vio"]["failures"]) {
+    EXPECT_TRUE(f["kind"] == "jump" || f["kind"] == "frozen");
+    fails.emplace_back(f["t_start"].get<double>(), f["t_end"].get<double>());
+  }
+  EXPECT_GE(fails.size(), 3u);
+  for (size_t i = 1; i < fails.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      EXPECT_TRUE(fails[i].first > fails[j].second || fails[j].first > fails[i].second) << i << " " << j;
+  // Every window the check calls implausible overlaps a declared failure.
+  VioEstimator est(true, VioCheckOptions(), true);
+  const PipelineRun run = runPipeline(r.mcap, &est);
+  int implausible = 0;
+  for (const auto& w : run.windows) {
+    if (w["vio"]["plausible"].get<bool>()) continue;
+    ++implausible;
+    bool overlaps = false;
+    for (const auto& f : fails)
+      overlaps = overlaps || (w["t_start"].get<double>() < f.second + 0.5 && w["t_end"].get<double>() > f.first - 0.5);
+    EXPECT_TRUE(overlaps) << w.dump();
+  }
+  EXPECT_GE(implausible, 2);
 }
 
 // --- TUM RGB-D ------------------------------------------------------------------------------------------------------

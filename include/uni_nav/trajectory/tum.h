@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,12 @@ struct TumPose {
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
 };
+
+/// The data lines of a text file in the TUM style (rgb.txt, depth.txt, trajectories): `on_line(text, line number)`
+/// for each line that is not empty or a `#` comment (those go to `comments` when given), CR stripped; stops at the
+/// first error on_line returns. kIoError when the file cannot be read.
+mcap::Status forEachDataLine(const std::string& path, const std::function<mcap::Status(const std::string&, int)>& on_line,
+                             std::vector<std::string>* comments = nullptr);
 
 /// Reads a TUM file. kIoError when it cannot be read; kInvalidRecord naming the line for a line that is not 8
 /// numbers, a non-finite value, a quaternion far from unit norm (normalised otherwise) or a time going backwards.
