@@ -1,7 +1,7 @@
 # Metric trajectory recovery (issue 11; include()d from CMakeLists.txt after uni_nav_recording, uni_nav_synth and
 # uni_synth are defined): docs/trajectory-recovery.md.
 #   uni_nav_trajectory        ROS-free: frame selection, windows, chaining, LiDAR anchor, gauge, the backends (da3,
-#                             vio; mono, rgbd), frame sources (MCAP, TUM RGB-D), TUM I/O, evaluation
+#                             vio; mono, rgbd), frame sources (MCAP, TUM RGB-D), evaluation (TUM files: uni_nav_trajectory_io)
 #   uni_nav_trajectory_synth  DA3-like predictions from uni_synth's ground truth (links the synthetic renderer)
 #   uni_recover, uni_eval_traj, uni_da3_synth   the tools; uni_synth links uni_nav_trajectory for --tum-rgbd
 #   scripts/da3_predict.py    Depth Anything 3 on a GPU machine (installed, not run here)
@@ -9,13 +9,13 @@ get_filename_component(UNI_NAV_TRAJECTORY_ROOT "${CMAKE_CURRENT_LIST_DIR}/.." AB
 set(UNI_NAV_TRAJECTORY_SRC ${UNI_NAV_TRAJECTORY_ROOT}/src/trajectory)
 
 set(UNI_NAV_TRAJECTORY_SOURCES "")
-foreach(f geometry selection anchor vio_check pipeline npy tum da3_estimator vio_estimator estimators source recover evaluation)
+foreach(f geometry selection anchor vio_check pipeline npy da3_estimator vio_estimator estimators source recover evaluation)
   list(APPEND UNI_NAV_TRAJECTORY_SOURCES ${UNI_NAV_TRAJECTORY_SRC}/${f}.cpp)
 endforeach()
 add_library(uni_nav_trajectory ${UNI_NAV_TRAJECTORY_SOURCES})
 target_include_directories(uni_nav_trajectory PUBLIC ${UNI_NAV_TRAJECTORY_ROOT}/include ${EIGEN3_INCLUDE_DIRS}
                            ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(uni_nav_trajectory PUBLIC uni_nav_recording uni_nav_mcap ${OpenCV_LIBS})
+target_link_libraries(uni_nav_trajectory PUBLIC uni_nav_trajectory_io uni_nav_recording uni_nav_mcap ${OpenCV_LIBS})
 set_target_properties(uni_nav_trajectory PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_library(uni_nav_trajectory_synth ${UNI_NAV_TRAJECTORY_SRC}/da3_synth.cpp)

@@ -162,6 +162,13 @@ void occludeDepth(uint64_t seed, uint64_t frame, cv::Mat* depth, cv::Mat* confid
   }
 }
 
+// "staircase", "curb" or "staircase,curb" (the options' protocol violations).
+std::string violationList(const SynthOptions& o) {
+  std::string v = o.violation_staircase ? "staircase" : "";
+  if (o.violation_curb) v += v.empty() ? "curb" : ",curb";
+  return v;
+}
+
 #define UNI_SYNTH_TRY(expr)      \
   do {                           \
     Status st_ = (expr);         \
@@ -229,6 +236,8 @@ RouteOptions routeOptions(const SynthOptions& o) {
   ro.camera_height_m = o.camera_height_m;
   ro.duration_s = o.duration_s;
   ro.carries = o.carries;
+  ro.violation_staircase = o.violation_staircase;
+  ro.violation_curb = o.violation_curb;
   return ro;
 }
 }  // namespace
@@ -280,6 +289,10 @@ Status optionsFromMetadata(const mcap::KeyValueMap& rec, const mcap::KeyValueMap
   }
   if (get(syn, "occlusions", &v) && !parseSpans(v, &o.occlusions)) return bad("occlusions");
   if (get(syn, "carries", &v) && !parseSpans(v, &o.carries)) return bad("carries");
+  if (get(syn, "violations", &v)) {
+    o.violation_staircase = v.find("staircase") != std::string::npos;
+    o.violation_curb = v.find("curb") != std::string::npos;
+  }
   if (get(syn, "vio_failures_per_minute", &v)) {
     o.vio_failures_per_minute = std::strtod(v.c_str(), &end);
     if (v.empty() || *end != '\0') return bad("vio_failures_per_minute");
@@ -331,6 +344,14 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   const Route& route = world.route();
   const Pedestrians& pedestrians = world.pedestrians();
   VioSimulator vio(o.seed, route, o.duration_s, o.fps, o.vio_failures_per_minute);
+  for (const char* v : {"staircase", "curb"}) {
+    if (!(std::string(v) == "staircase" ? o.violation_staircase : o.violation_curb)) continue;
+    bool scripted = false;
+    for (const RouteEvent& e : route.events()) scripted = scripted || e.type == std::string("violation_") + v;
+    if (!scripted)
+      return Status(StatusCode::kInvalidArgument, std::string("seed ") + std::to_string(o.seed) + ": block 0 has no " +
+                                                      v + " for the requested violation (another seed has)");
+  }
   ImuSimulator imu(o.seed);
   GpsSimulator gps(o.seed);
   AudioSynth audio(o.seed, kAudioRate);
@@ -384,6 +405,7 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   if (!o.occlusions.empty()) opts.metadata["occlusions"] = formatSpans(o.occlusions);
   if (!o.carries.empty()) opts.metadata["carries"] = formatSpans(o.carries);
   if (o.vio_failures_per_minute > 0.0) opts.metadata["vio_failures_per_minute"] = num(o.vio_failures_per_minute);
+  if (o.violation_staircase || o.violation_curb) opts.metadata["violations"] = violationList(o);
   UNI_SYNTH_TRY(out.writer().writeMetadata(opts));
 
   std::string tum;
@@ -548,6 +570,7 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
   if (!o.occlusions.empty()) jo["occlusions"] = formatSpans(o.occlusions);
   if (!o.carries.empty()) jo["carries"] = formatSpans(o.carries);
   if (o.vio_failures_per_minute > 0.0) jo["vio_failures_per_minute"] = o.vio_failures_per_minute;
+  if (o.violation_staircase || o.violation_curb) jo["violations"] = violationList(o);
   sj["options"] = jo;
   json clock;
   clock["start_ns"] = kClockStartNs;

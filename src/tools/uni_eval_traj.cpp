@@ -13,6 +13,7 @@
 #include "uni_nav/mcap/io.h"
 #include "uni_nav/mcap/reader.h"
 #include "uni_nav/trajectory/evaluation.h"
+#include "uni_nav/trajectory/recovery_output.h"
 
 namespace tr = uni_nav::trajectory;
 namespace cli = uni_nav::trajectory::cli;
@@ -58,41 +59,39 @@ int usage(const std::string& error) {
   return cli::kExitUsage;
 }
 
-// The TUM files of an EST argument: a file, a PREFIX, or a report. *method: the report's backend.
-bool expand(const std::string& arg, std::vector<std::string>* files, std::string* method, std::string* error) {
-  std::string report;
-  if (arg.size() > 12 && arg.substr(arg.size() - 12) == ".report.json") {
-    report = arg;
-  } else if (fs::is_regular_file(arg)) {
+// The trajectories of an EST argument: a TUM file, a PREFIX, or a report (read by the recovery-output reader the
+// training data uses). *method: the report's backend.
+bool expand(const std::string& arg, std::vector<std::string>* files, std::vector<std::vector<tr::StampedPose>>* est,
+            std::string* method, std::string* error) {
+  const std::string suffix = ".report.json";
+  const bool report = arg.size() > suffix.size() && arg.compare(arg.size() - suffix.size(), suffix.size(), suffix) == 0;
+  if (!report && fs::is_regular_file(arg)) {
+    tr::TumTrajectory t;
+    const tr::Status st = tr::readTum(arg, &t);
+    if (!st) {
+      *error = st.message;
+      return false;
+    }
     files->push_back(arg);
+    est->push_back(std::move(t.poses));
     return true;
-  } else if (fs::is_regular_file(arg + ".report.json")) {
-    report = arg + ".report.json";
-  } else {
-    *error = arg + ": no such file, and no " + arg + ".report.json";
+  }
+  const std::string prefix = report ? arg.substr(0, arg.size() - suffix.size()) : arg;
+  if (!fs::is_regular_file(prefix + suffix)) {
+    *error = arg + ": no such file, and no " + prefix + suffix;
     return false;
   }
-  std::ifstream in(report);
-  json r;
-  try {
-    std::stringstream ss;
-    ss << in.rdbuf();
-    r = json::parse(ss.str());
-  } catch (const std::exception& e) {
-    *error = report + ": " + e.what();
+  tr::RecoveryOutput out;
+  const tr::Status st = tr::loadRecoveryOutput(prefix, &out);
+  if (!st) {
+    *error = st.message;
     return false;
   }
-  if (!r.is_object() || r.value("format", std::string()) != "uni_recover report 1" || !r.contains("segments")) {
-    *error = report + ": not a uni_recover report";
-    return false;
-  }
-  if (method->empty()) *method = r.value("backend", std::string());
-  const fs::path dir = fs::path(report).parent_path();
-  for (const auto& s : r["segments"]) {
-    if (!s.value("accepted", false) || !s.contains("file")) continue;
-    std::string f = s["file"].get<std::string>();
-    if (!fs::exists(f)) f = (dir / fs::path(f).filename()).string();  // the report moved with its files
-    files->push_back(f);
+  if (method->empty()) *method = out.backend;
+  for (tr::RecoveredSegment& seg : out.segments) {
+    if (!seg.accepted) continue;
+    files->push_back(seg.file);
+    est->push_back(std::move(seg.trajectory.poses));
   }
   return true;
 }
@@ -175,15 +174,17 @@ int main(int argc, char** argv) {
   if (!problems.empty()) return usage(cli::joined(problems));
 
   std::vector<std::string> files;
+  std::vector<std::vector<tr::StampedPose>> est;
   std::string error;
   for (const auto& a : est_args)
-    if (!expand(a, &files, &method, &error)) {
+    if (!expand(a, &files, &est, &method, &error)) {
       std::fprintf(stderr, "uni_eval_traj: %s\n", error.c_str());
       return cli::kExitBadInput;
     }
   if (method.empty()) method = "estimate";
-  std::vector<tr::TumPose> gt;
-  tr::Status st = tr::readTum(gt_path, &gt);
+  tr::TumTrajectory gt_file;
+  tr::Status st = tr::readTum(gt_path, &gt_file);
+  const std::vector<tr::StampedPose>& gt = gt_file.poses;
   if (!st) {
     std::fprintf(stderr, "uni_eval_traj: %s\n", st.message.c_str());
     return cli::kExitBadInput;
@@ -191,15 +192,6 @@ int main(int argc, char** argv) {
   if (gt.size() < 2) {
     std::fprintf(stderr, "uni_eval_traj: %s: fewer than two poses\n", gt_path.c_str());
     return cli::kExitBadInput;
-  }
-  std::vector<std::vector<tr::TumPose>> est;
-  for (const auto& f : files) {
-    std::vector<tr::TumPose> e;
-    if (!(st = tr::readTum(f, &e))) {
-      std::fprintf(stderr, "uni_eval_traj: %s\n", st.message.c_str());
-      return cli::kExitBadInput;
-    }
-    est.push_back(std::move(e));
   }
   std::vector<tr::EvalInterval> intervals;
   if (!scene_path.empty()) {

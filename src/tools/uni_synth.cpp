@@ -51,6 +51,9 @@ options:
   --tum-rgbd DIR        also write the recording as a TUM RGB-D folder (rgb/, depth/ registered to the RGB,
                         rgb.txt, depth.txt, groundtruth.txt, intrinsics.txt; DIR.partial renamed)
   --tum-rgbd-rate HZ    frames of the TUM folder: every frame (0) or a selection at HZ      (default 0)
+  --violation V         a protocol violation in block 0 (repeatable): 'staircase' (climbs the door staircase
+                        and comes back down backwards) or 'curb' (steps down the uncut curb into the road, turns
+                        and mounts it again); recorded in scene.json route.events (violation_*, with phases)
   --quiet               no progress on stderr
   --help                this text
 
@@ -129,6 +132,9 @@ int main(int argc, char** argv) {
     } else if (a == "--tum-rgbd") {
       if (!next(&v) || v.empty()) return usage("--tum-rgbd needs a folder");
       tum_rgbd_dir = v;
+    } else if (a == "--violation") {
+      if (!next(&v) || (v != "staircase" && v != "curb")) return usage("--violation needs 'staircase' or 'curb'");
+      (v == "staircase" ? o.violation_staircase : o.violation_curb) = true;
     } else if (a == "--out") {
       if (!next(&v) || v.empty()) return usage("--out needs a file name");
       o.out_path = v;

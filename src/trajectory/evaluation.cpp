@@ -25,13 +25,13 @@ std::vector<std::string> EvalOptions::validate() const {
   return p;
 }
 
-std::vector<Association> associate(const std::vector<TumPose>& est, const std::vector<TumPose>& gt, double max_dt) {
+std::vector<Association> associate(const std::vector<StampedPose>& est, const std::vector<StampedPose>& gt, double max_dt) {
   std::vector<Association> cand;
   for (size_t i = 0; i < est.size(); ++i) {
-    const double t = est[i].t;
-    auto lo = std::lower_bound(gt.begin(), gt.end(), t - max_dt, [](const TumPose& p, double v) { return p.t < v; });
-    for (auto it = lo; it != gt.end() && it->t < t + max_dt; ++it) {
-      const double dt = std::fabs(it->t - t);
+    const double t = est[i].seconds();
+    auto lo = std::lower_bound(gt.begin(), gt.end(), t - max_dt, [](const StampedPose& p, double v) { return p.seconds() < v; });
+    for (auto it = lo; it != gt.end() && it->seconds() < t + max_dt; ++it) {
+      const double dt = std::fabs(it->seconds() - t);
       if (dt < max_dt) cand.push_back(Association{i, static_cast<size_t>(it - gt.begin()), dt});
     }
   }
@@ -67,13 +67,13 @@ std::vector<EvalInterval> sceneIntervals(const json& scene) {
   return v;
 }
 
-bool alignTrajectory(const std::vector<TumPose>& est, const std::vector<TumPose>& gt,
+bool alignTrajectory(const std::vector<StampedPose>& est, const std::vector<StampedPose>& gt,
                      const std::vector<Association>& pairs, bool with_scale, Sim3* out) {
   if (pairs.size() < 3) return false;
   Eigen::Matrix3Xd s(3, pairs.size()), d(3, pairs.size());
   for (size_t k = 0; k < pairs.size(); ++k) {
-    s.col(static_cast<Eigen::Index>(k)) = est[pairs[k].est].p;
-    d.col(static_cast<Eigen::Index>(k)) = gt[pairs[k].gt].p;
+    s.col(static_cast<Eigen::Index>(k)) = est[pairs[k].est].position;
+    d.col(static_cast<Eigen::Index>(k)) = gt[pairs[k].gt].position;
   }
   return alignPoints(s, d, with_scale, out);
 }
@@ -109,7 +109,7 @@ json summaryJson(const EvalSummary& s) {
 
 }  // namespace
 
-EvalResult evaluate(const std::vector<std::vector<TumPose>>& estimates, const std::vector<TumPose>& gt,
+EvalResult evaluate(const std::vector<std::vector<StampedPose>>& estimates, const std::vector<StampedPose>& gt,
                     const EvalOptions& o, const std::vector<EvalInterval>& intervals) {
   EvalResult r;
   if (gt.size() < 2) return r;
@@ -119,7 +119,7 @@ EvalResult evaluate(const std::vector<std::vector<TumPose>>& estimates, const st
     assoc.push_back(associate(e, gt, o.max_dt_s));
     total_pairs += assoc.back().size();
   }
-  const double t0 = gt.front().t, t1 = gt.back().t;
+  const double t0 = gt.front().seconds(), t1 = gt.back().seconds();
   const double stride = o.stride_s > 0.0 ? o.stride_s : o.window_s;
   const int expected = std::max(1, static_cast<int>(std::lround(o.window_s * o.rate_hz)));
   for (double ws = t0; ws + o.window_s <= t1 + 1e-9; ws += stride) {
@@ -135,7 +135,7 @@ EvalResult evaluate(const std::vector<std::vector<TumPose>>& estimates, const st
     for (size_t k = 0; k < estimates.size(); ++k) {
       std::vector<Association> in;
       for (const Association& a : assoc[k])
-        if (gt[a.gt].t >= w.t_start && gt[a.gt].t < w.t_end) in.push_back(a);
+        if (gt[a.gt].seconds() >= w.t_start && gt[a.gt].seconds() < w.t_end) in.push_back(a);
       if (in.size() > best.size()) {
         best = in;
         w.estimate = static_cast<int>(k);
@@ -143,10 +143,10 @@ EvalResult evaluate(const std::vector<std::vector<TumPose>>& estimates, const st
     }
     w.associated = static_cast<int>(best.size());
     // The truth's motion in the window (its own samples).
-    const TumPose* prev = nullptr;
-    for (const TumPose& g : gt) {
-      if (g.t < w.t_start || g.t >= w.t_end) continue;
-      if (prev) w.gt_motion_m += (g.p - prev->p).norm();
+    const StampedPose* prev = nullptr;
+    for (const StampedPose& g : gt) {
+      if (g.seconds() < w.t_start || g.seconds() >= w.t_end) continue;
+      if (prev) w.gt_motion_m += (g.position - prev->position).norm();
       prev = &g;
     }
     w.scored = w.associated >= 3 && w.associated >= o.min_coverage * expected;
@@ -155,7 +155,7 @@ EvalResult evaluate(const std::vector<std::vector<TumPose>>& estimates, const st
       Sim3 T;
       if (alignTrajectory(est, gt, best, false, &T)) {
         double sq = 0.0;
-        for (const Association& a : best) sq += (gt[a.gt].p - T.apply(est[a.est].p)).squaredNorm();
+        for (const Association& a : best) sq += (gt[a.gt].position - T.apply(est[a.est].position)).squaredNorm();
         w.ate_m = std::sqrt(sq / static_cast<double>(best.size()));
       } else {
         w.scored = false;
@@ -245,8 +245,8 @@ std::string tableCsv(const std::vector<TableRow>& rows) {
   return c;
 }
 
-bool plotTopView(const std::string& path, const std::vector<std::vector<TumPose>>& estimates,
-                 const std::vector<std::string>& names, const std::vector<TumPose>& gt, double max_dt,
+bool plotTopView(const std::string& path, const std::vector<std::vector<StampedPose>>& estimates,
+                 const std::vector<std::string>& names, const std::vector<StampedPose>& gt, double max_dt,
                  const std::string& title) {
   const int W = 1200, H = 900, margin = 60;
   std::vector<std::vector<Eigen::Vector2d>> tracks;
@@ -255,7 +255,7 @@ bool plotTopView(const std::string& path, const std::vector<std::vector<TumPose>
     Sim3 T;
     const auto pairs = associate(e, gt, max_dt);
     if (alignTrajectory(e, gt, pairs, false, &T)) {
-      for (const TumPose& p : e) t.push_back(T.apply(p.p).head<2>());
+      for (const StampedPose& p : e) t.push_back(T.apply(p.position).head<2>());
     }
     tracks.push_back(t);
   }
@@ -266,7 +266,7 @@ bool plotTopView(const std::string& path, const std::vector<std::vector<TumPose>
     y0 = std::min(y0, p.y());
     y1 = std::max(y1, p.y());
   };
-  for (const TumPose& g : gt) grow(g.p.head<2>());
+  for (const StampedPose& g : gt) grow(g.position.head<2>());
   for (const auto& t : tracks)
     for (const auto& p : t) grow(p);
   if (!(x1 >= x0)) return false;
@@ -279,8 +279,8 @@ bool plotTopView(const std::string& path, const std::vector<std::vector<TumPose>
   };
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   for (size_t i = 1; i < gt.size(); ++i) {
-    if (gt[i].t - gt[i - 1].t > 1.0) continue;
-    cv::line(img, px(gt[i - 1].p.head<2>()), px(gt[i].p.head<2>()), cv::Scalar(150, 150, 150), 5, cv::LINE_AA);
+    if (gt[i].seconds() - gt[i - 1].seconds() > 1.0) continue;
+    cv::line(img, px(gt[i - 1].position.head<2>()), px(gt[i].position.head<2>()), cv::Scalar(150, 150, 150), 5, cv::LINE_AA);
   }
   const cv::Scalar colours[] = {{200, 90, 30}, {40, 40, 210}, {40, 160, 40}, {170, 50, 170}, {20, 150, 200},
                                 {120, 120, 0}, {0, 90, 160}, {90, 0, 120}};

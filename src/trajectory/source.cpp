@@ -383,11 +383,10 @@ struct ListEntry {
 Status readList(const std::string& path, std::vector<ListEntry>* out) {
   Status st = forEachDataLine(path, [&](const std::string& line, int no) -> Status {
     std::istringstream ss(line);
-    double t;
+    std::string t;
     ListEntry e;
-    if (!(ss >> t >> e.file) || !std::isfinite(t) || t < 0)
+    if (!(ss >> t >> e.file) || !parseStampNs(t, &e.stamp))
       return Status(StatusCode::kInvalidRecord, path + ": line " + std::to_string(no) + ": expected 'timestamp file'");
-    e.stamp = static_cast<uint64_t>(std::llround(t * 1e9));
     out->push_back(e);
     return Status::ok();
   });

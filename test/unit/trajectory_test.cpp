@@ -49,11 +49,19 @@ const std::string& tempDir() {
   return d;
 }
 
+// The poses of a TUM file (false when it does not read).
+bool readPoses(const std::string& path, std::vector<StampedPose>* poses) {
+  TumTrajectory t;
+  if (!readTum(path, &t).isOk()) return false;
+  *poses = std::move(t.poses);
+  return true;
+}
+
 // A 160x90 recording, made once per process.
 struct Recording {
   std::string mcap, tum;
   json scene;
-  std::vector<TumPose> gt;
+  std::vector<StampedPose> gt;
 };
 
 const Recording& recording(const std::string& name, uint64_t seed, double duration,
@@ -77,7 +85,7 @@ const Recording& recording(const std::string& name, uint64_t seed, double durati
   r.tum = synth::tumPathFor(o.out_path);
   const Status st = synth::writeRecording(o);
   EXPECT_TRUE(st.isOk()) << st.describe();
-  EXPECT_TRUE(readTum(r.tum, &r.gt).isOk());
+  EXPECT_TRUE(readPoses(r.tum, &r.gt));
   std::unique_ptr<mcap::FileSource> file;
   EXPECT_TRUE(mcap::FileSource::open(r.mcap, &file).isOk());
   mcap::IndexedReader reader;
@@ -160,24 +168,24 @@ PipelineRun runPipeline(const std::string& input, WindowEstimator* est, const Re
 }
 
 // The truth at each pose of a segment (stamps are exact in uni_synth).
-void pairsWithTruth(const Segment& s, const std::vector<TumPose>& gt, Eigen::Matrix3Xd* est, Eigen::Matrix3Xd* tru,
+void pairsWithTruth(const Segment& s, const std::vector<StampedPose>& gt, Eigen::Matrix3Xd* est, Eigen::Matrix3Xd* tru,
                     std::vector<Eigen::Matrix3d>* Re = nullptr, std::vector<Eigen::Matrix3d>* Rt = nullptr) {
-  std::vector<TumPose> e;
+  std::vector<StampedPose> e;
   for (const SegmentPose& p : s.poses) {
-    TumPose t;
-    t.t = static_cast<double>(p.stamp_ns) * 1e-9;
-    t.p = p.world_from_camera.translation();
-    t.q = Eigen::Quaterniond(p.world_from_camera.linear());
+    StampedPose t;
+    t.stamp_ns = p.stamp_ns;
+    t.position = p.world_from_camera.translation();
+    t.orientation = Eigen::Quaterniond(p.world_from_camera.linear());
     e.push_back(t);
   }
   const auto pairs = associate(e, gt, 0.002);
   est->resize(3, static_cast<Eigen::Index>(pairs.size()));
   tru->resize(3, static_cast<Eigen::Index>(pairs.size()));
   for (size_t k = 0; k < pairs.size(); ++k) {
-    est->col(static_cast<Eigen::Index>(k)) = e[pairs[k].est].p;
-    tru->col(static_cast<Eigen::Index>(k)) = gt[pairs[k].gt].p;
-    if (Re) Re->push_back(e[pairs[k].est].q.toRotationMatrix());
-    if (Rt) Rt->push_back(gt[pairs[k].gt].q.toRotationMatrix());
+    est->col(static_cast<Eigen::Index>(k)) = e[pairs[k].est].position;
+    tru->col(static_cast<Eigen::Index>(k)) = gt[pairs[k].gt].position;
+    if (Re) Re->push_back(e[pairs[k].est].orientation.toRotationMatrix());
+    if (Rt) Rt->push_back(gt[pairs[k].gt].orientation.toRotationMatrix());
   }
 }
 
@@ -285,11 +293,11 @@ TEST(Selection, FromTheRecordingAt4HzPairedWithDepthAndVioOfTheSameInstant) {
     ASSERT_TRUE(f.has_vio);
     // The VIO of this instant: its orientation is the truth's up to a yaw drift (gravity-aligned).
     auto it = std::lower_bound(r.gt.begin(), r.gt.end(), f.stamp_ns * 1e-9 - 1e-6,
-                               [](const TumPose& p, double t) { return p.t < t; });
+                               [](const StampedPose& p, double t) { return p.seconds() < t; });
     ASSERT_NE(it, r.gt.end());
-    EXPECT_NEAR(it->t, f.stamp_ns * 1e-9, 1e-6);
+    EXPECT_NEAR(it->seconds(), f.stamp_ns * 1e-9, 1e-6);
     const Eigen::Vector3d up_vio = f.vio_world_from_camera.linear().transpose() * Eigen::Vector3d::UnitZ();
-    const Eigen::Vector3d up_gt = it->q.toRotationMatrix().transpose() * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d up_gt = it->orientation.toRotationMatrix().transpose() * Eigen::Vector3d::UnitZ();
     EXPECT_LT(std::acos(std::min(1.0, up_vio.dot(up_gt))), 0.2 * M_PI / 180.0) << i;
     if (f.imu_at_rest) {
       ++at_rest;
@@ -573,7 +581,7 @@ TEST(VioBackend, FailsTheWindowsOfTheVioFailureAndReportsTheImplausibleShare) {
 }
 
 TEST(VioBackend, MoreFrequentVioFailuresAreDeclaredAndFoundByTheCheck) {
-  const Recording& r = recording("vio_failures", 3, 40.0, {}, {}, 6.0);
+  const Recording& r = recording("vio_failures", 1, 40.0, {}, {}, 6.0);
   ASSERT_TRUE(r.scene["vio"].contains("failures"));
   std::vector<std::pair<double, double>> fails = {
       {r.scene["vio"]["failure"]["t_start"].get<double>(), r.scene["vio"]["failure"]["t_end"].get<double>()}};
@@ -643,8 +651,8 @@ TEST(TumRgbd, TheReaderGivesTheRecordingsFramesFromAFolderUniSynthWrote) {
   const PipelineRun run = runPipeline(dir, &est);
   ASSERT_EQ(run.segments.size(), 1u);
   ASSERT_TRUE(run.segments[0].accepted) << run.segments[0].reason;
-  std::vector<TumPose> gt;
-  ASSERT_TRUE(readTum(dir + "/groundtruth.txt", &gt).isOk());
+  std::vector<StampedPose> gt;
+  ASSERT_TRUE(readPoses(dir + "/groundtruth.txt", &gt));
   Eigen::Matrix3Xd e, t;
   pairsWithTruth(run.segments[0], gt, &e, &t);
   Sim3 T;
@@ -660,27 +668,27 @@ TEST(TumRgbd, TheReaderGivesTheRecordingsFramesFromAFolderUniSynthWrote) {
 
 // --- Evaluation -----------------------------------------------------------------------------------------------------
 
-std::vector<TumPose> curve(double t0, double dt, int n) {
-  std::vector<TumPose> v;
+std::vector<StampedPose> curve(double t0, double dt, int n) {
+  std::vector<StampedPose> v;
   for (int i = 0; i < n; ++i) {
-    TumPose p;
-    p.t = t0 + i * dt;
+    StampedPose p;
+    p.stamp_ns = static_cast<uint64_t>(std::llround((t0 + i * dt) * 1e9));
     const double s = 1.1 * i * dt;
-    p.p = Eigen::Vector3d(s, 0.3 * std::sin(0.2 * s), 0.05 * std::cos(0.5 * s));
+    p.position = Eigen::Vector3d(s, 0.3 * std::sin(0.2 * s), 0.05 * std::cos(0.5 * s));
     v.push_back(p);
   }
   return v;
 }
 
 TEST(Evaluation, AssociationAndHandComputedCases) {
-  const std::vector<TumPose> gt = curve(100.0, 1.0 / 30.0, 30 * 48 + 1);  // 48 s at 30 Hz
-  std::vector<TumPose> est;
+  const std::vector<StampedPose> gt = curve(100.0, 1.0 / 30.0, 30 * 48 + 1);  // 48 s at 30 Hz
+  std::vector<StampedPose> est;
   for (size_t i = 0; i < gt.size(); i += 8) est.push_back(gt[i]);  // ~3.75 Hz
-  for (auto& p : est) p.t += 0.01;  // within 0.02 s
+  for (auto& p : est) p.stamp_ns += 10000000;  // within 0.02 s
   // A known rotation and translation: ATE 0, scale error 0.
   const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.3, 1.0).normalized()).toRotationMatrix();
-  std::vector<TumPose> moved = est;
-  for (auto& p : moved) p.p = R * p.p + Eigen::Vector3d(5, -3, 2);
+  std::vector<StampedPose> moved = est;
+  for (auto& p : moved) p.position = R * p.position + Eigen::Vector3d(5, -3, 2);
   EvalOptions o;
   o.rate_hz = 30.0 / 8.0;
   EvalResult r = evaluate({moved}, gt, o);
@@ -690,8 +698,8 @@ TEST(Evaluation, AssociationAndHandComputedCases) {
   EXPECT_LT(r.all.median_scale_error_pct, 1e-6);
   EXPECT_NEAR(r.all.coverage, 1.0, 0.02);
   // A known scale error: 5 %; ATE after rigid alignment = 0.05 x the RMS distance from the window's centroid.
-  std::vector<TumPose> big = est;
-  for (auto& p : big) p.p *= 1.05;
+  std::vector<StampedPose> big = est;
+  for (auto& p : big) p.position *= 1.05;
   r = evaluate({big}, gt, o);
   EXPECT_NEAR(r.all.median_scale_error_pct, 5.0, 1e-6);
   std::vector<double> expect;
@@ -699,35 +707,35 @@ TEST(Evaluation, AssociationAndHandComputedCases) {
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     int n = 0;
     for (const auto& p : est)
-      if (p.t - 0.01 >= w.t_start && p.t - 0.01 < w.t_end) c += p.p, ++n;
+      if (p.seconds() - 0.01 >= w.t_start && p.seconds() - 0.01 < w.t_end) c += p.position, ++n;
     c /= n;
     double sq = 0;
     for (const auto& p : est)
-      if (p.t - 0.01 >= w.t_start && p.t - 0.01 < w.t_end) sq += (p.p - c).squaredNorm();
+      if (p.seconds() - 0.01 >= w.t_start && p.seconds() - 0.01 < w.t_end) sq += (p.position - c).squaredNorm();
     expect.push_back(0.05 * std::sqrt(sq / n));
     EXPECT_NEAR(w.ate_m, expect.back(), 1e-6 * (1 + expect.back()));
   }
   // Stamps 0.02 s or more off do not associate (a 1 Hz truth).
-  const std::vector<TumPose> g1 = curve(0.0, 1.0, 5);
-  std::vector<TumPose> off = g1;
-  off[1].t += 0.02;
-  off[2].t -= 0.03;
-  off[3].t += 0.019;
+  const std::vector<StampedPose> g1 = curve(0.0, 1.0, 5);
+  std::vector<StampedPose> off = g1;
+  off[1].stamp_ns += 20000000;
+  off[2].stamp_ns -= 30000000;
+  off[3].stamp_ns += 19000000;
   const auto a1 = associate(off, g1, 0.02);
   ASSERT_EQ(a1.size(), 3u);
   EXPECT_EQ(a1[0].est, 0u);
   EXPECT_EQ(a1[1].est, 3u);
   EXPECT_EQ(a1[2].est, 4u);
   // Greedy one-to-one: two estimates near one truth stamp take one each at most.
-  const std::vector<TumPose> g2 = curve(0.0, 1.0, 3);
-  std::vector<TumPose> e2 = {g2[1], g2[1]};
-  e2[0].t = 1.005;
-  e2[1].t = 0.995;
+  const std::vector<StampedPose> g2 = curve(0.0, 1.0, 3);
+  std::vector<StampedPose> e2 = {g2[1], g2[1]};
+  e2[0].stamp_ns = 1005000000;
+  e2[1].stamp_ns = 995000000;
   EXPECT_EQ(associate(e2, g2, 0.02).size(), 1u);
   // Half the poses missing in the second window: not scored.
-  std::vector<TumPose> holes;
+  std::vector<StampedPose> holes;
   for (const auto& p : est)
-    if (!(p.t > 112.0 && p.t < 124.0 && static_cast<int>(p.t * 10) % 2 == 0)) holes.push_back(p);
+    if (!(p.seconds() > 112.0 && p.seconds() < 124.0 && static_cast<int>(p.seconds() * 10) % 2 == 0)) holes.push_back(p);
   r = evaluate({holes}, gt, o);
   EXPECT_FALSE(r.windows[1].scored);
   EXPECT_TRUE(r.windows[0].scored);

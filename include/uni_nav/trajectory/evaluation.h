@@ -34,7 +34,7 @@ struct Association {
 };
 /// Greedy one-to-one association (TUM associate.py): pairs with |t_est - t_gt| < max_dt, closest first; sorted by
 /// the estimate's index.
-std::vector<Association> associate(const std::vector<TumPose>& est, const std::vector<TumPose>& gt, double max_dt);
+std::vector<Association> associate(const std::vector<StampedPose>& est, const std::vector<StampedPose>& gt, double max_dt);
 
 /// An interval of the truth's time marked for separate rows ("vio_failure", "occluded", "carried").
 struct EvalInterval {
@@ -72,11 +72,11 @@ struct EvalResult {
 };
 
 /// Scores the estimates (each one trajectory in its own gauge: segments of one recovery) against the truth.
-EvalResult evaluate(const std::vector<std::vector<TumPose>>& estimates, const std::vector<TumPose>& gt,
+EvalResult evaluate(const std::vector<std::vector<StampedPose>>& estimates, const std::vector<StampedPose>& gt,
                     const EvalOptions& options, const std::vector<EvalInterval>& intervals = {});
 
 /// Rigid (or with_scale) alignment of the associated positions of est onto gt; false with fewer than 3 pairs.
-bool alignTrajectory(const std::vector<TumPose>& est, const std::vector<TumPose>& gt,
+bool alignTrajectory(const std::vector<StampedPose>& est, const std::vector<StampedPose>& gt,
                      const std::vector<Association>& pairs, bool with_scale, Sim3* out);
 
 /// The paper's table (Markdown): | Dataset | Method | Windows scored | Scale err. (%) | Metric ATE (m) |, one row per
@@ -90,8 +90,8 @@ std::string tableCsv(const std::vector<TableRow>& rows);
 
 /// A PNG of the trajectories from above (x right, y up): the truth in grey, each estimate rigidly aligned to it
 /// (SE(3) over its associated poses) in its colour, a legend and a scale bar. False when it cannot be written.
-bool plotTopView(const std::string& path, const std::vector<std::vector<TumPose>>& estimates,
-                 const std::vector<std::string>& names, const std::vector<TumPose>& gt, double max_dt,
+bool plotTopView(const std::string& path, const std::vector<std::vector<StampedPose>>& estimates,
+                 const std::vector<std::string>& names, const std::vector<StampedPose>& gt, double max_dt,
                  const std::string& title);
 
 }  // namespace trajectory
