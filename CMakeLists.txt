@@ -82,6 +82,7 @@ catkin_add_env_hooks(50.uni_nav SHELLS sh DIRECTORY ${PROJECT_SOURCE_DIR}/script
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES uni_nav_core uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_policy_core uni_nav_policy
+            uni_nav_trajectory_cv
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs visualization_msgs
                  message_runtime
   DEPENDS EIGEN3)
@@ -223,6 +224,8 @@ install(TARGETS mcap_to_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION
 # uni_topomap: topological maps (numbered goal images + topomap.yaml) from a bag or a recording.
 include(cmake/topomap.cmake)
 include(cmake/trial_report.cmake)
+# Trajectory recovery's OpenCV window estimators (mono, rgbd).
+include(cmake/trajectory_backends.cmake)
 # The demo's topological map: a node every 2 m of the sample recording (23 nodes, 320x180), made at build time.
 # UNI_NAV_SAMPLE_TOPOMAP (catkin env hook) names it.
 if(UNI_NAV_SAMPLE_RECORDING)

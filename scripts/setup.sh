@@ -36,6 +36,7 @@ PACKAGES=(
   procps
   ros-robot-state-publisher  # the robot model's tf (wheelchair.launch, demo.launch)
   python3-matplotlib         # uni_trial_report's PNG plots
+  libopencv-contrib-dev      # cv::rgbd odometry (trajectory recovery's rgbd backend)
 )
 # rviz (wheelchair.launch / demo.launch / inspect_recording.launch rviz:=true) pulls in Qt and OGRE: on request only.
 if [ "$with_rviz" = 1 ]; then PACKAGES+=(rviz); fi

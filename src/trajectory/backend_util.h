@@ -1,0 +1,42 @@
+// Small helpers shared by the OpenCV window estimators (mono, rgbd). Private to src/trajectory.
+#pragma once
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "uni_nav/trajectory/window_estimator.h"
+
+namespace uni_nav {
+namespace trajectory {
+
+/// "a; b; c".
+inline std::string joinProblems(const std::vector<std::string>& problems) {
+  std::string s;
+  for (const std::string& p : problems) s += (s.empty() ? "" : "; ") + p;
+  return s;
+}
+
+/// The median (upper middle for an even count); 0 for none. Takes a copy.
+inline double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+/// Every frame has a CV_8UC3 image of the first frame's size and valid intrinsics of that size.
+inline Status checkRgbFrames(const std::vector<Frame>& frames, const std::string& where) {
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const Frame& f = frames[k];
+    const std::string at = where + "frame " + std::to_string(k) + " (index " + std::to_string(f.index) + "): ";
+    if (f.rgb.empty() || f.rgb.type() != CV_8UC3) return Status(StatusCode::kInvalidArgument, at + "no BGR image");
+    if (!f.rgb_K.valid() || f.rgb_K.width != f.rgb.cols || f.rgb_K.height != f.rgb.rows)
+      return Status(StatusCode::kInvalidArgument, at + "RGB intrinsics missing or not of the image's size");
+    if (f.rgb.size() != frames[0].rgb.size())
+      return Status(StatusCode::kInvalidArgument, at + "image size differs from the window's first frame");
+  }
+  return Status::ok();
+}
+
+}  // namespace trajectory
+}  // namespace uni_nav

@@ -1,0 +1,346 @@
+#include "uni_nav/trajectory/rgbd_estimator.h"
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/rgbd.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+
+#include "backend_util.h"
+
+namespace uni_nav {
+namespace trajectory {
+
+const char* toString(RgbdMethod method) {
+  switch (method) {
+    case RgbdMethod::kRgbdIcp: return "rgbd_icp";
+    case RgbdMethod::kRgbd: return "rgbd";
+    case RgbdMethod::kIcp: return "icp";
+  }
+  return "?";
+}
+
+bool parseRgbdMethod(const std::string& name, RgbdMethod* out) {
+  for (RgbdMethod m : {RgbdMethod::kRgbdIcp, RgbdMethod::kRgbd, RgbdMethod::kIcp}) {
+    if (name == toString(m)) {
+      *out = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::vector<std::string> RgbdOptions::validate() const {
+  std::vector<std::string> p;
+  if (work_width < 32 || work_width > 4096) p.push_back("work_width must be in [32, 4096] px");
+  if (!(min_depth_m >= 0.0) || !std::isfinite(min_depth_m)) p.push_back("min_depth_m must be >= 0");
+  if (!(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m)) p.push_back("max_depth_m must be > min_depth_m");
+  if (min_confidence < 0 || min_confidence > 2) p.push_back("min_confidence must be 0, 1 or 2");
+  if (!(max_depth_diff_m > 0.0) || !std::isfinite(max_depth_diff_m)) p.push_back("max_depth_diff_m must be > 0");
+  if (!(max_points_part > 0.0 && max_points_part <= 1.0)) p.push_back("max_points_part must be in (0, 1]");
+  if (iterations.empty() || iterations.size() > 6) p.push_back("iterations must have 1..6 levels");
+  for (int it : iterations)
+    if (it < 1 || it > 100) {
+      p.push_back("iterations must be in [1, 100] per level");
+      break;
+    }
+  if (min_gradient.size() != iterations.size()) p.push_back("min_gradient must have one value per level");
+  for (double g : min_gradient)
+    if (!(g >= 0.0) || !std::isfinite(g)) {
+      p.push_back("min_gradient must be >= 0");
+      break;
+    }
+  if (!(max_translation_m > 0.0) || !std::isfinite(max_translation_m)) p.push_back("max_translation_m must be > 0");
+  if (!(max_rotation_deg > 0.0 && max_rotation_deg <= 180.0)) p.push_back("max_rotation_deg must be in (0, 180]");
+  if (!(min_depth_fraction > 0.0 && min_depth_fraction < 1.0)) p.push_back("min_depth_fraction must be in (0, 1)");
+  if (max_gap_frames < 0 || max_gap_frames > 10) p.push_back("max_gap_frames must be in [0, 10]");
+  if (!(min_tracked_fraction > 0.0 && min_tracked_fraction <= 1.0))
+    p.push_back("min_tracked_fraction must be in (0, 1]");
+  return p;
+}
+
+// --- Registration ----------------------------------------------------------------------------------------------------
+
+namespace {
+
+/// For each grid pixel, the index of the depth pixel its ray passes through (nearest), -1 outside.
+std::vector<int> registrationTable(const PinholeIntrinsics& depth_K, const PinholeIntrinsics& grid_K) {
+  std::vector<int> table(static_cast<size_t>(grid_K.width) * grid_K.height, -1);
+  const double ax = depth_K.fx / grid_K.fx, ay = depth_K.fy / grid_K.fy;
+  for (int v = 0; v < grid_K.height; ++v) {
+    const int vd = static_cast<int>(std::lround(depth_K.cy + ay * (v - grid_K.cy)));
+    if (vd < 0 || vd >= depth_K.height) continue;
+    for (int u = 0; u < grid_K.width; ++u) {
+      const int ud = static_cast<int>(std::lround(depth_K.cx + ax * (u - grid_K.cx)));
+      if (ud < 0 || ud >= depth_K.width) continue;
+      table[static_cast<size_t>(v) * grid_K.width + u] = vd * depth_K.width + ud;
+    }
+  }
+  return table;
+}
+
+bool sameGrid(const PinholeIntrinsics& a, const PinholeIntrinsics& b) {
+  return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx && a.cy == b.cy;
+}
+
+void applyRegistration(const std::vector<int>& table, const cv::Mat& depth, const cv::Mat& confidence,
+                       const PinholeIntrinsics& grid_K, double min_depth_m, double max_depth_m, int min_confidence,
+                       cv::Mat* out) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  out->create(grid_K.height, grid_K.width, CV_32FC1);
+  const bool use_conf = min_confidence > 0 && !confidence.empty() && confidence.size() == depth.size() &&
+                        confidence.type() == CV_8UC1;
+  const float lo = static_cast<float>(min_depth_m), hi = static_cast<float>(max_depth_m);
+  for (int v = 0; v < grid_K.height; ++v) {
+    float* row = out->ptr<float>(v);
+    for (int u = 0; u < grid_K.width; ++u) {
+      const int i = table[static_cast<size_t>(v) * grid_K.width + u];
+      float z = nan;
+      if (i >= 0) {
+        const int vd = i / depth.cols, ud = i % depth.cols;
+        const float d = depth.at<float>(vd, ud);
+        if (d >= lo && d <= hi && (!use_conf || confidence.at<uint8_t>(vd, ud) >= min_confidence)) z = d;
+      }
+      row[u] = z;
+    }
+  }
+}
+
+}  // namespace
+
+void registerDepth(const cv::Mat& depth, const PinholeIntrinsics& depth_K, const cv::Mat& confidence,
+                   const PinholeIntrinsics& grid_K, double min_depth_m, double max_depth_m, int min_confidence,
+                   cv::Mat* out) {
+  applyRegistration(registrationTable(depth_K, grid_K), depth, confidence, grid_K, min_depth_m, max_depth_m,
+                    min_confidence, out);
+}
+
+// --- The estimator ---------------------------------------------------------------------------------------------------
+
+struct RgbdEstimator::Impl {
+  cv::Ptr<cv::rgbd::Odometry> odometry;
+  PinholeIntrinsics odometry_K;  ///< the grid the odometry was made for
+  PinholeIntrinsics table_depth_K, table_grid_K;
+  std::vector<int> table;
+
+  const std::vector<int>& tableFor(const PinholeIntrinsics& depth_K, const PinholeIntrinsics& grid_K) {
+    if (table.empty() || !sameGrid(depth_K, table_depth_K) || !sameGrid(grid_K, table_grid_K)) {
+      table = registrationTable(depth_K, grid_K);
+      table_depth_K = depth_K;
+      table_grid_K = grid_K;
+    }
+    return table;
+  }
+};
+
+RgbdEstimator::RgbdEstimator(const RgbdOptions& options) : options_(options), impl_(new Impl) {}
+RgbdEstimator::~RgbdEstimator() = default;
+
+namespace {
+
+cv::Ptr<cv::rgbd::Odometry> makeOdometry(const RgbdOptions& o, const PinholeIntrinsics& K) {
+  const cv::Mat camera = (cv::Mat_<float>(3, 3) << K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+  std::vector<float> gradient(o.min_gradient.begin(), o.min_gradient.end());
+  const float lo = static_cast<float>(o.min_depth_m), hi = static_cast<float>(o.max_depth_m);
+  const float diff = static_cast<float>(o.max_depth_diff_m), part = static_cast<float>(o.max_points_part);
+  cv::Ptr<cv::rgbd::Odometry> odo;
+  switch (o.method) {
+    case RgbdMethod::kRgbdIcp: {
+      auto p = cv::rgbd::RgbdICPOdometry::create(camera, lo, hi, diff, part, o.iterations, gradient);
+      p->setMaxTranslation(o.max_translation_m);
+      p->setMaxRotation(o.max_rotation_deg);
+      odo = p;
+      break;
+    }
+    case RgbdMethod::kRgbd: {
+      auto p = cv::rgbd::RgbdOdometry::create(camera, lo, hi, diff, o.iterations, gradient, part);
+      p->setMaxTranslation(o.max_translation_m);
+      p->setMaxRotation(o.max_rotation_deg);
+      odo = p;
+      break;
+    }
+    case RgbdMethod::kIcp: {
+      auto p = cv::rgbd::ICPOdometry::create(camera, lo, hi, diff, part, o.iterations);
+      p->setMaxTranslation(o.max_translation_m);
+      p->setMaxRotation(o.max_rotation_deg);
+      odo = p;
+      break;
+    }
+  }
+  return odo;
+}
+
+Eigen::Isometry3d fromRt(const cv::Mat& Rt) {
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = Rt.at<double>(r, c);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = m.topLeftCorner<3, 3>();
+  T.translation() = m.topRightCorner<3, 1>();
+  return T;
+}
+
+cv::Mat toRt(const Eigen::Isometry3d& T) {
+  cv::Mat Rt = cv::Mat::eye(4, 4, CV_64FC1);
+  const Eigen::Matrix4d m = T.matrix();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) Rt.at<double>(r, c) = m(r, c);
+  return Rt;
+}
+
+struct Chain {
+  std::vector<int> frames;                  ///< input indices, in order
+  std::vector<Eigen::Isometry3d> poses;     ///< camera_from_world, world = the first frame's camera
+};
+
+}  // namespace
+
+Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_index, WindowEstimate* out) {
+  const std::string where = "rgbd window " + std::to_string(window_index) + ": ";
+  const std::vector<std::string> problems = options_.validate();
+  if (!problems.empty()) return Status(StatusCode::kInvalidArgument, where + "options: " + joinProblems(problems));
+  if (frames.empty()) return Status(StatusCode::kInvalidArgument, where + "no frames");
+  Status s = checkRgbFrames(frames, where);
+  if (!s) return s;
+  const size_t n = frames.size();
+  *out = WindowEstimate();
+  out->metric = true;
+  out->camera_from_world.assign(n, Eigen::Isometry3d::Identity());
+  out->pose_valid.assign(n, false);
+  out->depth.assign(n, cv::Mat());
+  out->depth_K.assign(n, PinholeIntrinsics());
+  out->depth_confidence.assign(n, cv::Mat());
+
+  // The working grid of the first frame's RGB camera (checkRgbFrames: all frames have its size).
+  const PinholeIntrinsics& rgb_K = frames[0].rgb_K;
+  const int W = options_.work_width;
+  const int H = std::max(8, static_cast<int>(std::lround(static_cast<double>(rgb_K.height) * W / rgb_K.width)));
+  const PinholeIntrinsics grid_K =
+      rgb_K.scaled(static_cast<double>(W) / rgb_K.width, static_cast<double>(H) / rgb_K.height, W, H);
+  if (!impl_->odometry || !sameGrid(grid_K, impl_->odometry_K)) {
+    impl_->odometry = makeOdometry(options_, grid_K);
+    impl_->odometry_K = grid_K;
+  }
+  const cv::rgbd::Odometry& odometry = *impl_->odometry;
+  const bool needs_image = options_.method != RgbdMethod::kIcp;
+
+  // Prepared frames: grey image, registered depth, mask; cached pyramids (prepareFrameCache).
+  const int min_depth_pixels = static_cast<int>(std::ceil(options_.min_depth_fraction * W * H));
+  std::vector<double> depth_fractions;
+  int with_depth = 0, failed_steps = 0, retried_steps = 0;
+  std::vector<Chain> chains;
+  std::deque<std::pair<int, cv::Ptr<cv::rgbd::OdometryFrame>>> recent;  ///< tracked frames of the current chain
+  Eigen::Isometry3d last_step = Eigen::Isometry3d::Identity();
+  cv::Mat grey, small;
+  for (size_t k = 0; k < n; ++k) {
+    const Frame& f = frames[k];
+    if (!f.hasLidar()) continue;
+    cv::Mat depth;
+    applyRegistration(impl_->tableFor(f.lidar_K, grid_K), f.lidar_depth, f.lidar_confidence, grid_K,
+                      options_.min_depth_m, options_.max_depth_m, options_.min_confidence, &depth);
+    cv::Mat mask = (depth == depth);  // not NaN
+    const int valid = cv::countNonZero(mask);
+    depth_fractions.push_back(static_cast<double>(valid) / (W * H));
+    if (valid < min_depth_pixels) continue;
+    ++with_depth;
+    if (needs_image) {
+      cv::cvtColor(f.rgb, grey, cv::COLOR_BGR2GRAY);
+      cv::resize(grey, small, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+    }
+    cv::Ptr<cv::rgbd::OdometryFrame> of =
+        cv::rgbd::OdometryFrame::create(needs_image ? small.clone() : cv::Mat(), depth, mask);
+    try {
+      odometry.prepareFrameCache(of, cv::rgbd::OdometryFrame::CACHE_ALL);
+    } catch (const cv::Exception& e) {
+      return Status(StatusCode::kInvalidArgument, where + "frame " + std::to_string(k) + ": " + e.what());
+    }
+    if (options_.output_depth) {
+      out->depth[k] = depth;
+      out->depth_K[k] = grid_K;
+      if (!f.lidar_confidence.empty()) {
+        cv::Mat conf_f, conf_grid;
+        f.lidar_confidence.convertTo(conf_f, CV_32FC1);
+        applyRegistration(impl_->table, conf_f, cv::Mat(), grid_K, -1.0, 1e9, 0, &conf_grid);
+        out->depth_confidence[k] = conf_grid;
+      }
+    }
+
+    bool linked = false;
+    if (!recent.empty()) {
+      const Chain& chain = chains.back();
+      const Eigen::Isometry3d& prev_pose = chain.poses.back();
+      const Eigen::Isometry3d predicted = last_step * prev_pose;
+      int attempts = 0;
+      for (auto it = recent.rbegin(); it != recent.rend() && !linked; ++it, ++attempts) {
+        const int j = it->first;
+        const size_t pos = std::find(chain.frames.begin(), chain.frames.end(), j) - chain.frames.begin();
+        const Eigen::Isometry3d& pose_j = chain.poses[pos];
+        // Initial guesses: the constant-velocity prediction, then no motion.
+        for (const Eigen::Isometry3d& guess : {predicted * pose_j.inverse(), Eigen::Isometry3d::Identity()}) {
+          cv::Mat Rt;
+          bool ok = false;
+          try {
+            ok = odometry.compute(it->second, of, Rt, toRt(guess));
+          } catch (const cv::Exception&) {
+            ok = false;
+          }
+          if (ok && cv::checkRange(Rt)) {
+            const Eigen::Isometry3d step = fromRt(Rt);  // p_k = step p_j
+            Chain& c = chains.back();
+            const Eigen::Isometry3d pose_k = step * pose_j;
+            last_step = pose_k * c.poses.back().inverse();  // the motion since the last tracked frame
+            c.frames.push_back(static_cast<int>(k));
+            c.poses.push_back(pose_k);
+            linked = true;
+            break;
+          }
+        }
+        if (!linked) ++failed_steps;
+      }
+      if (linked && attempts > 0) ++retried_steps;
+    }
+    if (!linked) {
+      // Tracking lost (or the first frame): a new chain starts here.
+      chains.push_back(Chain{{static_cast<int>(k)}, {Eigen::Isometry3d::Identity()}});
+      recent.clear();
+      last_step = Eigen::Isometry3d::Identity();
+    }
+    recent.emplace_back(static_cast<int>(k), of);
+    while (static_cast<int>(recent.size()) > options_.max_gap_frames + 1) recent.pop_front();
+  }
+
+  out->diagnostics.emplace_back("frames_with_depth", with_depth);
+  out->diagnostics.emplace_back("median_depth_fraction", median(depth_fractions));
+  out->diagnostics.emplace_back("chains", static_cast<double>(chains.size()));
+  out->diagnostics.emplace_back("failed_steps", failed_steps);
+  out->diagnostics.emplace_back("retried_steps", retried_steps);
+  const size_t needed = static_cast<size_t>(std::ceil(options_.min_tracked_fraction * n));
+  if (static_cast<size_t>(with_depth) < needed)
+    return Status(StatusCode::kUnsupported, where + "only " + std::to_string(with_depth) + " of " +
+                                                std::to_string(n) + " frames have usable LiDAR depth (>= " +
+                                                std::to_string(min_depth_pixels) + " valid pixels)");
+  const Chain* best = nullptr;
+  for (const Chain& c : chains)
+    if (!best || c.frames.size() > best->frames.size()) best = &c;
+  out->diagnostics.emplace_back("tracked", best ? static_cast<double>(best->frames.size()) : 0.0);
+  if (!best || best->frames.size() < needed)
+    return Status(StatusCode::kUnsupported,
+                  where + "tracking lost: the longest tracked run has " +
+                      std::to_string(best ? best->frames.size() : 0) + " of " + std::to_string(n) + " frames (" +
+                      std::to_string(chains.size()) + " runs)");
+  for (size_t i = 0; i < best->frames.size(); ++i) {
+    out->camera_from_world[best->frames[i]] = best->poses[i];
+    out->pose_valid[best->frames[i]] = true;
+  }
+  for (size_t k = 0; k < n; ++k)
+    if (!out->pose_valid[k]) {
+      out->depth[k] = cv::Mat();
+      out->depth_confidence[k] = cv::Mat();
+    }
+  return Status::ok();
+}
+
+}  // namespace trajectory
+}  // namespace uni_nav
