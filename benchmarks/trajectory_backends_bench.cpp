@@ -3,17 +3,19 @@
 //
 //   uni_trajectory_backends_bench REC.mcap --backend mono|rgbd [--window 48] [--overlap 12] [--start S]
 //       [--windows N] [--threads T] [--work-width W] [--rgbd-method rgbd_icp|rgbd|icp] [--iterations 7,7,10]
-//       [--max-features N] [--refine I] [--repeat R]
+//       [--max-features N] [--refine I] [--repeat R] [--no-vio-prior] [--keep-guess]
 //
 // Per window (stdout, one line each): frames posed, Sim(3) scale (estimate -> truth), ATE after SE(3) and after
 // Sim(3) alignment, median relative rotation / translation error of consecutive frames, the depth check (median of
 // true LiDAR depth / (scale x estimated depth) at the estimate's valid pixels), estimate wall time. Then medians and
-// throughput: frames/s of estimate() alone (load + JPEG decode timed apart), and recorded hours per wall-clock hour
-// at 4 Hz with the window layout's overlap (each recorded 4 Hz frame costs window / (window - overlap) estimates).
+// throughput: frames per CPU second of estimate() alone (process CPU time: the build machine is shared, so wall time
+// depends on the load; load + JPEG decode timed apart), and recorded hours per CPU hour at 4 Hz with the window
+// layout's overlap (each recorded 4 Hz frame costs window / (window - overlap) estimates).
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -38,6 +40,13 @@ double medianOf(std::vector<double> v) {
 
 double seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
+}
+
+/// CPU time of the process, s (the machine is shared: wall time depends on the other users' load).
+double cpuSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 /// Median over the frames of median(LiDAR / (scale * estimated depth)) at the estimate's valid depth pixels.
@@ -76,7 +85,7 @@ int usage(const char* msg) {
   std::fprintf(stderr,
                "usage: uni_trajectory_backends_bench REC.mcap --backend mono|rgbd [--window 48] [--overlap 12]\n"
                "       [--start S] [--windows N] [--threads T] [--work-width W] [--rgbd-method M]\n"
-               "       [--iterations a,b,c] [--max-features N] [--refine I] [--repeat R]\n");
+               "       [--iterations a,b,c] [--max-features N] [--refine I] [--repeat R] [--no-vio-prior] [--keep-guess]\n");
   return msg ? 64 : 0;
 }
 
@@ -86,13 +95,27 @@ int main(int argc, char** argv) {
   std::string path, backend;
   int window = 48, overlap = 12, windows = 1000000, threads = 1, work_width = 0, max_features = 0, refine = -1;
   int repeat = 1;
+  bool no_vio = false, keep_guess = false, verbose = false;
   double start = 0.0;
   std::string method, iterations;
+  std::vector<int> lk;  // window, levels, forward-backward error x10
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     const char* v = nullptr;
     if (a == "--help" || a == "-h") return usage(nullptr);
+    if (a == "--no-vio-prior") {
+      no_vio = true;
+      continue;
+    }
+    if (a == "--verbose") {
+      verbose = true;
+      continue;
+    }
+    if (a == "--keep-guess") {
+      keep_guess = true;
+      continue;
+    }
     if (a[0] != '-') {
       path = a;
       continue;
@@ -109,6 +132,7 @@ int main(int argc, char** argv) {
     else if (a == "--iterations") iterations = v;
     else if (a == "--max-features") max_features = std::atoi(v);
     else if (a == "--refine") refine = std::atoi(v);
+    else if (a == "--lk") lk = parseInts(v);
     else if (a == "--repeat") repeat = std::max(1, std::atoi(v));
     else return usage(("unknown option " + a).c_str());
   }
@@ -122,12 +146,19 @@ int main(int argc, char** argv) {
     if (work_width) o.work_width = work_width;
     if (max_features) o.max_features = max_features;
     if (refine >= 0) o.refine_iterations = refine;
+    if (lk.size() == 3) {
+      o.lk_window_px = lk[0];
+      o.lk_levels = lk[1];
+      o.max_fb_error_px = lk[2] / 10.0;
+    }
     for (const auto& p : o.validate()) return usage(p.c_str());
     estimator.reset(new MonoEstimator(o));
   } else {
     RgbdOptions o;
     if (work_width) o.work_width = work_width;
     if (!method.empty() && !parseRgbdMethod(method, &o.method)) return usage("unknown --rgbd-method");
+    o.use_vio_prior = !no_vio;
+    o.keep_unrefined_guess = keep_guess;
     if (!iterations.empty()) {
       o.iterations = parseInts(iterations);
       o.min_gradient.assign(o.iterations.size(), 10.0);
@@ -151,9 +182,9 @@ int main(int argc, char** argv) {
   std::printf("# %s backend %s window %d overlap %d threads %d\n", path.c_str(), backend.c_str(), window, overlap,
               threads);
   std::printf("# win  t0_s  posed/n  scale  scale_err%%  ate_se3_m  ate_sim3_m  rpe_rot_deg  rpe_trans_m  path_m  "
-              "depth_check  ms  status\n");
+              "depth_check  cpu_ms  status\n");
   std::vector<double> scale_err, ate_se3, ate_sim3, rpe_rot, depth_checks;
-  double t_load = 0, t_est = 0;
+  double t_load = 0, t_est = 0, cpu_est = 0;
   int frames_estimated = 0, ok = 0, failed = 0;
   for (int w = 0; w < windows; ++w) {
     test::LoadOptions lo;
@@ -174,11 +205,14 @@ int main(int argc, char** argv) {
     t_load += seconds(t0, t1);
     WindowEstimate est;
     const auto t2 = std::chrono::steady_clock::now();
+    const double c2 = cpuSeconds();
     for (int r = 0; r < repeat; ++r) s = estimator->estimate(frames, w, &est);
+    const double c3 = cpuSeconds();
     const auto t3 = std::chrono::steady_clock::now();
     t_est += seconds(t2, t3);
+    cpu_est += c3 - c2;
     frames_estimated += static_cast<int>(frames.size()) * repeat;
-    const double ms = 1000.0 * seconds(t2, t3) / repeat;
+    const double ms = 1000.0 * (c3 - c2) / repeat;
     if (!s) {
       ++failed;
       std::printf("%4d %6.2f  -  failed (%.0f ms): %s\n", w, lo.start_s, ms, s.message.c_str());
@@ -195,6 +229,19 @@ int main(int argc, char** argv) {
                 sc.trans_rpe, sc.path_length, dc, ms);
     for (const auto& d : est.diagnostics) std::printf(" %s=%g", d.first.c_str(), d.second);
     std::printf("\n");
+    if (verbose) {  // consecutive relative poses against the truth
+      for (size_t k = 1; k < frames.size(); ++k) {
+        if (!est.pose_valid[k] || !est.pose_valid[k - 1]) continue;
+        const Eigen::Isometry3d de = est.camera_from_world[k] * est.camera_from_world[k - 1].inverse();
+        const Eigen::Isometry3d dg =
+            truth.at(frames[k].stamp_ns).inverse() * truth.at(frames[k - 1].stamp_ns);  // camera_k_from_camera_k-1
+        const Eigen::Isometry3d dv = frames[k].vio_world_from_camera.inverse() * frames[k - 1].vio_world_from_camera;
+        std::printf("   step %2zu |t| %.3f err %.4f rot err %.3f deg   vio err %.4f\n", k, dg.translation().norm(),
+                    (de.translation() - dg.translation()).norm(),
+                    Eigen::AngleAxisd(de.linear() * dg.linear().transpose()).angle() * 180 / M_PI,
+                    (dv.translation() - dg.translation()).norm());
+      }
+    }
     if (sc.path_length > 0.5) {  // scale and ATE of a window without motion say nothing
       scale_err.push_back(100.0 * sc.scale_error);
       ate_se3.push_back(sc.ate_rigid);
@@ -203,14 +250,14 @@ int main(int argc, char** argv) {
     rpe_rot.push_back(sc.rot_rpe_deg);
     if (dc > 0) depth_checks.push_back(dc);
   }
-  const double fps = frames_estimated / std::max(1e-9, t_est);
+  const double fps = frames_estimated / std::max(1e-9, cpu_est);
   const double per_recorded_s = rate * window / static_cast<double>(window - overlap);  // estimates per second
   std::printf("# windows ok %d failed %d; moving windows %zu\n", ok, failed, scale_err.size());
   std::printf("# median scale error %.2f %%, ATE SE(3) %.4f m, ATE Sim(3) %.4f m, RPE rot %.3f deg, depth check %.3f\n",
               medianOf(scale_err), medianOf(ate_se3), medianOf(ate_sim3), medianOf(rpe_rot), medianOf(depth_checks));
-  std::printf("# estimate: %d frames in %.2f s = %.1f frames/s (threads %d) -> %.1f recorded h per wall-clock h at "
-              "4 Hz (overlap %d/%d)\n",
-              frames_estimated, t_est, fps, threads, fps / per_recorded_s, overlap, window);
+  std::printf("# estimate: %d frames in %.2f s CPU (%.2f s wall) = %.1f frames per CPU second (threads %d) -> %.1f "
+              "recorded h per CPU hour at 4 Hz (overlap %d/%d)\n",
+              frames_estimated, cpu_est, t_est, fps, threads, fps / per_recorded_s, overlap, window);
   std::printf("# loading + JPEG decode (the test helper, not the pipeline's): %.1f ms per frame\n",
               1000.0 * t_load / std::max(1, frames_estimated / repeat));
   return 0;

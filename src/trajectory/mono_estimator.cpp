@@ -2,8 +2,8 @@
 
 #include <Eigen/SVD>
 #include <opencv2/calib3d.hpp>
-#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -21,17 +21,18 @@ std::vector<std::string> MonoOptions::validate() const {
   };
   in(work_width, 160, 4096, "work_width must be in [160, 4096] px");
   in(max_features, 50, 20000, "max_features must be in [50, 20000]");
-  in(grid_cols, 1, 32, "grid_cols must be in [1, 32]");
-  in(grid_rows, 1, 32, "grid_rows must be in [1, 32]");
-  in(fast_threshold, 1, 100, "fast_threshold must be in [1, 100]");
+  in(min_distance_px, 1, 200, "min_distance_px must be in [1, 200] px");
+  if (!(quality_level > 0.0 && quality_level < 1.0)) p.push_back("quality_level must be in (0, 1)");
   if (min_features < 8 || min_features > max_features) p.push_back("min_features must be in [8, max_features]");
-  if (!(match_ratio > 0.0 && match_ratio <= 1.0)) p.push_back("match_ratio must be in (0, 1]");
-  in(max_match_gap, 1, 10, "max_match_gap must be in [1, 10]");
+  in(lk_window_px, 5, 101, "lk_window_px must be in [5, 101] px");
+  in(lk_levels, 0, 8, "lk_levels must be in [0, 8]");
+  in(max_fb_error_px, 0.05, 20, "max_fb_error_px must be in [0.05, 20] px");
   in(ransac_px, 0.05, 50, "ransac_px must be in [0.05, 50] px");
   in(max_reprojection_px, 0.1, 100, "max_reprojection_px must be in [0.1, 100] px");
   in(init_parallax_deg, 0.05, 45, "init_parallax_deg must be in [0.05, 45] degrees");
   in(min_parallax_deg, 0.0, 45, "min_parallax_deg must be in [0, 45] degrees");
   if (min_points < 6) p.push_back("min_points must be >= 6");
+  if (min_init_points < min_points) p.push_back("min_init_points must be >= min_points");
   in(refine_iterations, 0, 50, "refine_iterations must be in [0, 50]");
   in(depth_width, 16, 4096, "depth_width must be in [16, 4096] px");
   if (!(min_tracked_fraction > 0.0 && min_tracked_fraction <= 1.0))
@@ -42,6 +43,7 @@ std::vector<std::string> MonoOptions::validate() const {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
+constexpr double kParallaxQuantile = 0.75;  ///< of the tracks' rotation-compensated parallax (initial pair)
 
 struct Observation {
   int frame = 0;
@@ -56,15 +58,32 @@ struct Track {
 };
 
 struct FrameData {
-  std::vector<cv::KeyPoint> keypoints;
-  cv::Mat descriptors;
+  cv::Mat grey;                     ///< the work image (kept while tracking)
+  std::vector<cv::Point2f> pts;     ///< tracked / detected corners, work image pixels
   std::vector<Eigen::Vector2d> xy;  ///< normalised image coordinates (z = 1)
-  std::vector<int> track;           ///< per keypoint, -1 none
+  std::vector<int> track;           ///< per point, its track
   PinholeIntrinsics K;              ///< of the work image
   bool textured = false;
   bool posed = false;
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< camera_from_world
 };
+
+Eigen::Vector2d normalised(const PinholeIntrinsics& K, const cv::Point2f& p) {
+  return Eigen::Vector2d((p.x - K.cx) / K.fx, (p.y - K.cy) / K.fy);
+}
+
+/// The dominant image motion a -> b (px of a), by phase correlation of quarter-size, Hann-windowed copies.
+cv::Point2d globalShift(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat sa, sb, fa, fb;
+  cv::resize(a, sa, cv::Size(a.cols / 4, a.rows / 4), 0, 0, cv::INTER_AREA);
+  cv::resize(b, sb, sa.size(), 0, 0, cv::INTER_AREA);
+  sa.convertTo(fa, CV_32F);
+  sb.convertTo(fb, CV_32F);
+  cv::Mat window;
+  cv::createHanningWindow(window, fa.size(), CV_32F);
+  const cv::Point2d d = cv::phaseCorrelate(fa, fb, window);
+  return cv::Point2d(d.x * a.cols / sa.cols, d.y * a.rows / sa.rows);
+}
 
 Eigen::Vector3d unit(const Eigen::Vector2d& xy) { return Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized(); }
 
@@ -83,9 +102,10 @@ double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 }
 
 /// The best pure rotation between two sets of bearings (least squares, then refitted on the best 80 %), and the
-/// median angle left after it: the rotation-compensated parallax.
+/// angle left after it at the given quantile: the rotation-compensated parallax (distant points have none, so a high
+/// quantile measures the baseline by the near ones).
 double rotationParallax(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b,
-                        Eigen::Matrix3d* R_out) {
+                        Eigen::Matrix3d* R_out, double quantile = 0.5) {
   Eigen::Matrix3d R = fitRotation(a, b);
   std::vector<double> res(a.size());
   for (int pass = 0; pass < 2; ++pass) {
@@ -103,7 +123,8 @@ double rotationParallax(const std::vector<Eigen::Vector3d>& a, const std::vector
     if (ka.size() >= 3) R = fitRotation(ka, kb);
   }
   if (R_out) *R_out = R;
-  return median(res);
+  std::nth_element(res.begin(), res.begin() + static_cast<size_t>(quantile * (res.size() - 1)), res.end());
+  return res[static_cast<size_t>(quantile * (res.size() - 1))];
 }
 
 Eigen::Vector3d transform(const Eigen::Isometry3d& T, const Eigen::Vector3d& X) { return T.linear() * X + T.translation(); }
@@ -196,10 +217,7 @@ void rvecTvecFromIsometry(const Eigen::Isometry3d& T, cv::Mat* rvec, cv::Mat* tv
 
 }  // namespace
 
-struct MonoEstimator::Impl {
-  cv::Ptr<cv::ORB> orb;
-  cv::BFMatcher matcher{cv::NORM_HAMMING};
-};
+struct MonoEstimator::Impl {};
 
 MonoEstimator::MonoEstimator(const MonoOptions& options) : options_(options), impl_(new Impl) {}
 MonoEstimator::~MonoEstimator() = default;
@@ -209,11 +227,15 @@ namespace {
 /// The window's SfM state and steps (see the header comment).
 class WindowSfm {
  public:
-  WindowSfm(const MonoOptions& o, cv::ORB& orb, cv::BFMatcher& matcher) : o_(o), orb_(orb), matcher_(matcher) {}
+  explicit WindowSfm(const MonoOptions& o) : o_(o) {}
 
-  void detect(const std::vector<Frame>& frames) {
+  /// The front end: corners tracked frame to frame (pyramidal Lucas-Kanade, forward-backward check, essential
+  /// matrix RANSAC), new corners where the image has none; each corner's chain of frames is a track.
+  void track(const std::vector<Frame>& frames) {
     frames_.resize(frames.size());
-    cv::Mat grey, small;
+    cv::Mat grey;
+    const cv::Size win(o_.lk_window_px, o_.lk_window_px);
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
     for (size_t k = 0; k < frames.size(); ++k) {
       FrameData& fd = frames_[k];
       const Frame& f = frames[k];
@@ -221,106 +243,93 @@ class WindowSfm {
       const int H = std::max(16, static_cast<int>(std::lround(static_cast<double>(f.rgb.rows) * W / f.rgb.cols)));
       fd.K = f.rgb_K.scaled(static_cast<double>(W) / f.rgb.cols, static_cast<double>(H) / f.rgb.rows, W, H);
       cv::cvtColor(f.rgb, grey, cv::COLOR_BGR2GRAY);
-      cv::resize(grey, small, cv::Size(W, H), 0, 0, cv::INTER_AREA);
-      std::vector<cv::KeyPoint> all;
-      orb_.detect(small, all);
-      // The strongest per grid cell.
-      const int cells = o_.grid_cols * o_.grid_rows;
-      const int per_cell = std::max(1, o_.max_features / cells);
-      std::vector<std::vector<cv::KeyPoint>> grid(cells);
-      for (const cv::KeyPoint& kp : all) {
-        const int cx = std::min(o_.grid_cols - 1, static_cast<int>(kp.pt.x * o_.grid_cols / W));
-        const int cy = std::min(o_.grid_rows - 1, static_cast<int>(kp.pt.y * o_.grid_rows / H));
-        grid[cy * o_.grid_cols + cx].push_back(kp);
+      cv::resize(grey, fd.grey, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+      // Continue the previous frame's tracks.
+      if (k > 0 && !frames_[k - 1].pts.empty()) {
+        FrameData& prev = frames_[k - 1];
+        std::vector<cv::Point2f> fwd, back;
+        std::vector<uint8_t> ok_f, ok_b;
+        std::vector<float> err;
+        // A fast turn shifts the whole image by more than the pyramid reaches (a pivot at 4 Hz: 20 degrees, a
+        // third of the width): the image shift by phase correlation at quarter size is the initial flow.
+        const cv::Point2d shift = globalShift(prev.grey, fd.grey);
+        int flags = 0;
+        if (std::hypot(shift.x, shift.y) >= 4.0) {
+          fwd.resize(prev.pts.size());
+          for (size_t i = 0; i < prev.pts.size(); ++i)
+            fwd[i] = prev.pts[i] + cv::Point2f(static_cast<float>(shift.x), static_cast<float>(shift.y));
+          flags = cv::OPTFLOW_USE_INITIAL_FLOW;
+        }
+        cv::calcOpticalFlowPyrLK(prev.grey, fd.grey, prev.pts, fwd, ok_f, err, win, o_.lk_levels, term, flags);
+        cv::calcOpticalFlowPyrLK(fd.grey, prev.grey, fwd, back, ok_b, err, win, o_.lk_levels, term);
+        std::vector<int> from;
+        std::vector<Eigen::Vector2d> pa, pb;
+        for (size_t i = 0; i < prev.pts.size(); ++i) {
+          if (!ok_f[i] || !ok_b[i]) continue;
+          const cv::Point2f d = back[i] - prev.pts[i];
+          if (d.x * d.x + d.y * d.y > o_.max_fb_error_px * o_.max_fb_error_px) continue;
+          if (fwd[i].x < 0 || fwd[i].y < 0 || fwd[i].x > W - 1 || fwd[i].y > H - 1) continue;
+          from.push_back(static_cast<int>(i));
+          pa.push_back(prev.xy[i]);
+          pb.push_back(normalised(fd.K, fwd[i]));
+        }
+        std::vector<uint8_t> keep(from.size(), 1);
+        if (from.size() >= 8) {
+          cv::Mat inliers;
+          cv::Mat E = cv::findEssentialMat(toCv(pa), toCv(pb), 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999,
+                                           o_.ransac_px / fd.K.fx, inliers);
+          if (!E.empty() && !inliers.empty())
+            for (size_t i = 0; i < from.size(); ++i) keep[i] = inliers.at<uint8_t>(static_cast<int>(i));
+        } else {
+          keep.assign(from.size(), 0);
+        }
+        if (getenv("UNI_MONO_DEBUG")) fprintf(stderr, "track %zu: %zu prev, %zu fb ok, %d E inliers\n", k, prev.pts.size(), from.size(), (int)std::count(keep.begin(), keep.end(), 1));
+        for (size_t i = 0; i < from.size(); ++i) {
+          if (!keep[i]) continue;
+          const int t = prev.track[from[i]];
+          tracks_[t].obs.push_back({static_cast<int>(k), static_cast<int>(fd.pts.size()), true});
+          fd.track.push_back(t);
+          fd.pts.push_back(fwd[from[i]]);
+          fd.xy.push_back(pb[i]);
+        }
+        prev.grey.release();  // no longer needed
       }
-      std::vector<cv::KeyPoint> kept;
-      for (auto& cell : grid) {
-        cv::KeyPointsFilter::retainBest(cell, per_cell);
-        kept.insert(kept.end(), cell.begin(), cell.end());
+      const size_t tracked = fd.pts.size();
+      // New corners away from the tracked ones.
+      if (static_cast<int>(fd.pts.size()) < o_.max_features) {
+        cv::Mat mask(H, W, CV_8UC1, cv::Scalar(255));
+        for (const cv::Point2f& p : fd.pts) cv::circle(mask, p, o_.min_distance_px, cv::Scalar(0), -1);
+        std::vector<cv::Point2f> corners;
+        cv::goodFeaturesToTrack(fd.grey, corners, o_.max_features - static_cast<int>(fd.pts.size()),
+                                o_.quality_level, o_.min_distance_px, mask);
+        for (const cv::Point2f& c : corners) {
+          const int t = static_cast<int>(tracks_.size());
+          tracks_.emplace_back();
+          tracks_[t].obs.push_back({static_cast<int>(k), static_cast<int>(fd.pts.size()), true});
+          fd.track.push_back(t);
+          fd.pts.push_back(c);
+          fd.xy.push_back(normalised(fd.K, c));
+        }
       }
-      orb_.compute(small, kept, fd.descriptors);
-      fd.keypoints = kept;
-      fd.xy.resize(kept.size());
-      for (size_t i = 0; i < kept.size(); ++i)
-        fd.xy[i] = Eigen::Vector2d((kept[i].pt.x - fd.K.cx) / fd.K.fx, (kept[i].pt.y - fd.K.cy) / fd.K.fy);
-      fd.track.assign(kept.size(), -1);
-      fd.textured = static_cast<int>(kept.size()) >= o_.min_features;
-      features_.push_back(static_cast<double>(kept.size()));
+      fd.textured = static_cast<int>(fd.pts.size()) >= o_.min_features;
+      features_.push_back(static_cast<double>(fd.pts.size()));
+      tracked_.push_back(static_cast<double>(tracked));
+      if (!fd.textured) {  // too little to track from: the tracks end here
+        fd.pts.clear();
+        fd.xy.clear();
+        for (int t : fd.track) tracks_[t].obs.pop_back();
+        fd.track.clear();
+      }
     }
+    if (!frames_.empty()) frames_.back().grey.release();
   }
 
   double medianFeatures() const { return median(features_); }
+  double medianTracked() const { return median(tracked_); }
   int texturedFrames() const {
     int n = 0;
     for (const FrameData& f : frames_) n += f.textured;
     return n;
-  }
-
-  /// Descriptor matches a -> b (ratio test, one to one), verified by an essential matrix; pairs of keypoints.
-  std::vector<std::pair<int, int>> match(int a, int b) {
-    const FrameData& fa = frames_[a];
-    const FrameData& fb = frames_[b];
-    std::vector<std::pair<int, int>> out;
-    if (fa.descriptors.empty() || fb.descriptors.empty()) return out;
-    std::vector<std::vector<cv::DMatch>> knn;
-    matcher_.knnMatch(fa.descriptors, fb.descriptors, knn, 2);
-    std::vector<int> best_for_b(fb.keypoints.size(), -1);
-    std::vector<float> best_dist(fb.keypoints.size(), std::numeric_limits<float>::max());
-    for (const auto& m : knn) {
-      if (m.empty()) continue;
-      if (m.size() == 2 && m[0].distance > o_.match_ratio * m[1].distance) continue;
-      const int qa = m[0].queryIdx, tb = m[0].trainIdx;
-      if (m[0].distance < best_dist[tb]) {
-        best_dist[tb] = m[0].distance;
-        best_for_b[tb] = qa;
-      }
-    }
-    std::vector<Eigen::Vector2d> pa, pb;
-    for (size_t j = 0; j < best_for_b.size(); ++j)
-      if (best_for_b[j] >= 0) {
-        out.emplace_back(best_for_b[j], static_cast<int>(j));
-        pa.push_back(fa.xy[best_for_b[j]]);
-        pb.push_back(fb.xy[j]);
-      }
-    if (out.size() < 8) return {};
-    cv::Mat inliers;
-    const double thr = o_.ransac_px / fa.K.fx;
-    cv::Mat E = cv::findEssentialMat(toCv(pa), toCv(pb), 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999, thr, inliers);
-    if (E.empty() || inliers.empty()) return {};
-    std::vector<std::pair<int, int>> verified;
-    for (size_t i = 0; i < out.size(); ++i)
-      if (inliers.at<uint8_t>(static_cast<int>(i))) verified.push_back(out[i]);
-    return verified;
-  }
-
-  void buildTracks() {
-    const int n = static_cast<int>(frames_.size());
-    for (int k = 1; k < n; ++k) {
-      if (!frames_[k].textured) continue;
-      int linked = 0;
-      for (int gap = 1; gap <= o_.max_match_gap && k - gap >= 0; ++gap) {
-        const int j = k - gap;
-        if (!frames_[j].textured) continue;
-        if (gap > 1 && linked >= 2 * o_.min_points) break;
-        for (const auto& m : match(j, k)) {
-          if (frames_[k].track[m.second] >= 0) continue;
-          int t = frames_[j].track[m.first];
-          if (t < 0) {
-            t = static_cast<int>(tracks_.size());
-            tracks_.emplace_back();
-            tracks_[t].obs.push_back({j, m.first, true});
-            frames_[j].track[m.first] = t;
-          } else {
-            bool in_k = false;
-            for (const Observation& ob : tracks_[t].obs) in_k |= ob.frame == k;
-            if (in_k) continue;
-          }
-          tracks_[t].obs.push_back({k, m.second, true});
-          frames_[k].track[m.second] = t;
-          ++linked;
-        }
-      }
-    }
   }
 
   /// Bearings of the tracks seen in both frames: (keypoint in a, keypoint in b).
@@ -359,9 +368,8 @@ class WindowSfm {
     for (int b = a + 1; b < n; ++b) {
       if (!frames_[b].textured) continue;
       const auto pairs = common(a, b);
-      if (static_cast<int>(pairs.size()) < o_.min_points) {
-        if (b > a + o_.max_match_gap) break;  // the reference's tracks have ended
-        continue;
+      if (static_cast<int>(pairs.size()) < o_.min_init_points) {
+        break;  // the reference's tracks have ended
       }
       std::vector<Eigen::Vector3d> ba, bb;
       std::vector<Eigen::Vector2d> pa, pb;
@@ -371,7 +379,8 @@ class WindowSfm {
         ba.push_back(unit(pa.back()));
         bb.push_back(unit(pb.back()));
       }
-      const double parallax = rotationParallax(ba, bb, nullptr);
+      const double parallax = rotationParallax(ba, bb, nullptr, kParallaxQuantile);
+      if (getenv("UNI_MONO_DEBUG")) fprintf(stderr, "init a=%d b=%d common=%zu parallax=%.3f deg (median %.3f)\n", a, b, pairs.size(), parallax / kDeg, rotationParallax(ba, bb, nullptr, 0.5) / kDeg);
       max_parallax_ = std::max(max_parallax_, parallax);
       if (parallax < o_.init_parallax_deg * kDeg) continue;
       cv::Mat inliers, R, t;
@@ -379,7 +388,7 @@ class WindowSfm {
       cv::Mat E = cv::findEssentialMat(toCv(pa), toCv(pb), 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999, thr, inliers);
       if (E.rows != 3 || E.cols != 3) continue;
       const int good = cv::recoverPose(E, toCv(pa), toCv(pb), R, t, 1.0, cv::Point2d(0, 0), inliers);
-      if (good < o_.min_points) continue;
+      if (good < o_.min_init_points) continue;
       FrameData& fa = frames_[a];
       FrameData& fb = frames_[b];
       fa.T = Eigen::Isometry3d::Identity();
@@ -392,7 +401,7 @@ class WindowSfm {
       int made = 0;
       for (size_t i = 0; i < pairs.size(); ++i)
         if (inliers.at<uint8_t>(static_cast<int>(i))) made += triangulateTrack(fa.track[pairs[i].first]);
-      if (made < o_.min_points) {
+      if (made < o_.min_init_points) {
         fa.posed = fb.posed = false;
         for (Track& tr : tracks_) {
           tr.has_point = false;
@@ -412,6 +421,7 @@ class WindowSfm {
   bool triangulateTrack(int t) {
     Track& tr = tracks_[t];
     tr.has_point = false;
+    if (tr.obs.size() < 2) return false;
     const double thr = o_.max_reprojection_px / frames_[tr.obs[0].frame].K.fx;
     for (int pass = 0; pass < 2; ++pass) {
       std::vector<const Eigen::Isometry3d*> poses;
@@ -456,7 +466,10 @@ class WindowSfm {
       x.emplace_back(fd.xy[i].x(), fd.xy[i].y());
       kps.push_back(static_cast<int>(i));
     }
-    if (static_cast<int>(X.size()) < o_.min_points) return false;
+    if (static_cast<int>(X.size()) < o_.min_points) {
+      if (getenv("UNI_MONO_DEBUG")) fprintf(stderr, "pose %d: only %zu correspondences\n", k, X.size());
+      return false;
+    }
     const cv::Mat K = cv::Mat::eye(3, 3, CV_64FC1);
     cv::Mat rvec, tvec;
     std::vector<int> inliers;
@@ -468,6 +481,7 @@ class WindowSfm {
     } catch (const cv::Exception&) {
       ok = false;
     }
+    if (getenv("UNI_MONO_DEBUG")) fprintf(stderr, "pose %d: %zu correspondences, ok %d, %zu inliers (tracked %zu)\n", k, X.size(), ok, inliers.size(), fd.pts.size());
     if (!ok || static_cast<int>(inliers.size()) < o_.min_points) return false;
     std::vector<cv::Point3d> Xi;
     std::vector<cv::Point2d> xi;
@@ -507,8 +521,79 @@ class WindowSfm {
     for (int k = second_ - 1; k > ref_; --k) order.push_back(k);
     for (int k = ref_ - 1; k >= 0; --k) order.push_back(k);
     extend(ref_);
-    for (int k : order)
-      if (pose(k)) extend(k);
+    int prev = second_, before = ref_;
+    for (int k : order) {
+      if (k == second_ - 1 || k == ref_ - 1) {  // the order turned back
+        prev = k + 1;
+        before = -1;
+      }
+      if (pose(k) || rotateFrom(prev, k) || relativeFrom(before, prev, k)) {
+        extend(k);
+        before = prev;
+        prev = k;
+      }
+    }
+  }
+
+  /// Frame k from posed frame j by the essential matrix of their shared tracks when PnP has too few points and
+  /// there is parallax (the view changed faster than points could be triangulated: a pivot with a step): the
+  /// direction of the translation from the essential matrix, its length that of the step from i to j (a walker's
+  /// speed changes little in 0.25 s). False without a previous step.
+  bool relativeFrom(int i, int j, int k) {
+    const int n = static_cast<int>(frames_.size());
+    if (i < 0 || j < 0 || i >= n || j >= n || !frames_[i].posed || !frames_[j].posed || !frames_[k].textured)
+      return false;
+    const auto pairs = common(j, k);
+    if (getenv("UNI_MONO_DEBUG")) fprintf(stderr, "relative %d %d %d: common %zu\n", i, j, k, pairs.size());
+    if (static_cast<int>(pairs.size()) < o_.min_init_points) return false;
+    std::vector<Eigen::Vector2d> pj, pk;
+    for (const auto& p : pairs) {
+      pj.push_back(frames_[j].xy[p.first]);
+      pk.push_back(frames_[k].xy[p.second]);
+    }
+    cv::Mat inliers, R, t;
+    cv::Mat E = cv::findEssentialMat(toCv(pj), toCv(pk), 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999,
+                                     o_.ransac_px / frames_[k].K.fx, inliers);
+    if (E.rows != 3 || E.cols != 3) return false;
+    if (cv::recoverPose(E, toCv(pj), toCv(pk), R, t, 1.0, cv::Point2d(0, 0), inliers) < o_.min_init_points)
+      return false;
+    const Eigen::Vector3d ci = -(frames_[i].T.linear().transpose() * frames_[i].T.translation());
+    const Eigen::Vector3d cj = -(frames_[j].T.linear().transpose() * frames_[j].T.translation());
+    const double step = (cj - ci).norm() * std::abs(k - j) / std::max(1, std::abs(j - i));
+    if (!(step > 0)) return false;
+    cv::Mat rv;
+    cv::Rodrigues(R, rv);
+    const Eigen::Isometry3d kj = isometryFromRvecTvec(rv, t);  // camera_k_from_camera_j, |t| = 1
+    Eigen::Isometry3d scaled = kj;
+    scaled.translation() *= step;
+    frames_[k].T = scaled * frames_[j].T;
+    frames_[k].posed = true;
+    ++relative_;
+    updateInliers(k);
+    return true;
+  }
+
+  /// Frame k from posed frame j when PnP has too few points and the tracks they share show no parallax beyond a
+  /// rotation (turning on the spot, standing): the centre of j, the rotation fitted on the bearings.
+  bool rotateFrom(int j, int k) {
+    if (j < 0 || j >= static_cast<int>(frames_.size()) || !frames_[j].posed || !frames_[k].textured) return false;
+    const auto pairs = common(j, k);
+    if (static_cast<int>(pairs.size()) < o_.min_points) return false;
+    std::vector<Eigen::Vector3d> bj, bk;
+    for (const auto& p : pairs) {
+      bj.push_back(unit(frames_[j].xy[p.first]));
+      bk.push_back(unit(frames_[k].xy[p.second]));
+    }
+    Eigen::Matrix3d R;
+    if (rotationParallax(bj, bk, &R, kParallaxQuantile) >= o_.init_parallax_deg * kDeg) return false;
+    FrameData& fk = frames_[k];
+    const Eigen::Vector3d centre = -(frames_[j].T.linear().transpose() * frames_[j].T.translation());
+    fk.T.linear() = R * frames_[j].T.linear();
+    fk.T.translation() = -(fk.T.linear() * centre);
+    fk.posed = true;
+    ++rotated_;
+    updateInliers(k);
+    return true;
   }
 
   void refine() {
@@ -571,7 +656,7 @@ class WindowSfm {
     frames_[a].T = Eigen::Isometry3d::Identity();
     for (int k = a + 1; k < n; ++k) {
       if (!frames_[k].textured) continue;
-      for (int j = k - 1; j >= std::max(0, k - o_.max_match_gap); --j) {
+      for (int j = k - 1; j >= std::max(0, k - 3); --j) {
         if (!frames_[j].posed) continue;
         const auto pairs = common(j, k);
         if (static_cast<int>(pairs.size()) < o_.min_points) continue;
@@ -637,20 +722,20 @@ class WindowSfm {
     for (const FrameData& fd : frames_) posed += fd.posed;
     out->diagnostics.emplace_back("points", points);
     out->diagnostics.emplace_back("posed", posed);
+    out->diagnostics.emplace_back("rotation_only", rotated_);
+    out->diagnostics.emplace_back("essential_only", relative_);
     out->diagnostics.emplace_back("median_reprojection_px", median(reproj));
     out->diagnostics.emplace_back("median_depth_points", median(depth_points));
   }
 
-  int ref_ = 0, second_ = -1;
+  int ref_ = 0, second_ = -1, rotated_ = 0, relative_ = 0;
   double init_parallax_ = 0, max_parallax_ = 0;
 
  private:
   const MonoOptions& o_;
-  cv::ORB& orb_;
-  cv::BFMatcher& matcher_;
   std::vector<FrameData> frames_;
   std::vector<Track> tracks_;
-  std::vector<double> features_;
+  std::vector<double> features_, tracked_;
 };
 
 }  // namespace
@@ -671,21 +756,16 @@ Status MonoEstimator::estimate(const std::vector<Frame>& frames, int64_t window_
   out->depth_K.assign(n, PinholeIntrinsics());
   out->depth_confidence.assign(n, cv::Mat());
 
-  if (!impl_->orb) impl_->orb = cv::ORB::create();
-  cv::ORB& orb = *impl_->orb;
-  orb.setMaxFeatures(options_.max_features * 3);
-  orb.setFastThreshold(options_.fast_threshold);
-
-  WindowSfm sfm(options_, orb, impl_->matcher);
-  sfm.detect(frames);
+  WindowSfm sfm(options_);
+  sfm.track(frames);
   out->diagnostics.emplace_back("median_features", sfm.medianFeatures());
+  out->diagnostics.emplace_back("median_tracked", sfm.medianTracked());
   const size_t needed = static_cast<size_t>(std::ceil(options_.min_tracked_fraction * n));
   if (static_cast<size_t>(sfm.texturedFrames()) < needed)
     return Status(StatusCode::kUnsupported,
                   where + "too little texture: " + std::to_string(sfm.texturedFrames()) + " of " +
                       std::to_string(n) + " frames have >= " + std::to_string(options_.min_features) +
                       " features (median " + std::to_string(static_cast<int>(sfm.medianFeatures())) + ")");
-  sfm.buildTracks();
   const bool initialised = sfm.initialise();
   if (initialised) {
     sfm.incremental();

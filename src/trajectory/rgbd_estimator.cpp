@@ -54,6 +54,12 @@ std::vector<std::string> RgbdOptions::validate() const {
     }
   if (!(max_translation_m > 0.0) || !std::isfinite(max_translation_m)) p.push_back("max_translation_m must be > 0");
   if (!(max_rotation_deg > 0.0 && max_rotation_deg <= 180.0)) p.push_back("max_rotation_deg must be in (0, 180]");
+  if (!(prior_agreement_m > 0.0) || !std::isfinite(prior_agreement_m)) p.push_back("prior_agreement_m must be > 0");
+  if (!(prior_agreement_deg > 0.0 && prior_agreement_deg <= 180.0))
+    p.push_back("prior_agreement_deg must be in (0, 180]");
+  if (!(consistency > 0.0 && consistency < 1.0)) p.push_back("consistency must be in (0, 1)");
+  if (!(min_consistent_fraction > 0.0 && min_consistent_fraction < 1.0))
+    p.push_back("min_consistent_fraction must be in (0, 1)");
   if (!(min_depth_fraction > 0.0 && min_depth_fraction < 1.0)) p.push_back("min_depth_fraction must be in (0, 1)");
   if (max_gap_frames < 0 || max_gap_frames > 10) p.push_back("max_gap_frames must be in [0, 10]");
   if (!(min_tracked_fraction > 0.0 && min_tracked_fraction <= 1.0))
@@ -191,12 +197,92 @@ cv::Mat toRt(const Eigen::Isometry3d& T) {
 }
 
 struct Chain {
-  std::vector<int> frames;                  ///< input indices, in order
-  std::vector<Eigen::Isometry3d> poses;     ///< camera_from_world, world = the first frame's camera
+  std::vector<int> frames;               ///< input indices, in order
+  std::vector<Eigen::Isometry3d> poses;  ///< camera_from_world, world = the first frame's camera
 };
 
-}  // namespace
+/// A frame prepared for the odometry and the scoring.
+struct Prepared {
+  int index = -1;  ///< in the window
+  cv::Mat grey;    ///< CV_8UC1 on the working grid (empty for icp)
+  cv::Mat depth;   ///< CV_32FC1 metres, NaN invalid
+  cv::Ptr<cv::rgbd::OdometryFrame> frame;
+  bool has_vio = false;
+  Eigen::Isometry3d vio_world_from_camera;
+};
 
+/// Two motions within prior_agreement_m / prior_agreement_deg of each other.
+bool closeMotions(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const RgbdOptions& o) {
+  const Eigen::Isometry3d d = a.inverse() * b;
+  return d.translation().norm() <= o.prior_agreement_m &&
+         Eigen::AngleAxisd(d.linear()).angle() <= o.prior_agreement_deg * M_PI / 180.0;
+}
+
+struct StepScore {
+  double cost = std::numeric_limits<double>::infinity();  ///< mean truncated residual (grey levels)
+  double consistent = 0.0;                                ///< share of depth-consistent pixels
+};
+
+constexpr double kTruncation = 40.0;  ///< grey levels; also the cost of a depth-inconsistent pixel
+
+/// Moves the source's textured pixels with depth (every second row and column) by dst_from_src into the
+/// destination: depth within `consistency` -> |grey difference| (bilinear, truncated), else kTruncation. Pixels that
+/// leave the image or land without depth do not count. Without images (icp), depth consistency alone:
+/// cost = kTruncation x (1 - consistent).
+StepScore scoreStep(const Prepared& src, const Prepared& dst, const PinholeIntrinsics& K,
+                    const Eigen::Isometry3d& dst_from_src, double consistency) {
+  const bool photometric = !src.grey.empty() && !dst.grey.empty();
+  const Eigen::Matrix3f R = dst_from_src.linear().cast<float>();
+  const Eigen::Vector3f t = dst_from_src.translation().cast<float>();
+  const float fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy);
+  const float cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
+  const int W = src.depth.cols, H = src.depth.rows;
+  double sum = 0.0;
+  int counted = 0, consistent = 0;
+  for (int v = 1; v < H - 1; v += 2) {
+    const float* zrow = src.depth.ptr<float>(v);
+    const uint8_t* g0 = photometric ? src.grey.ptr<uint8_t>(v) : nullptr;
+    for (int u = 1; u < W - 1; u += 2) {
+      const float z = zrow[u];
+      if (!(z > 0.f)) continue;
+      float I = 0.f;
+      if (photometric) {
+        const int gx = std::abs(g0[u + 1] - g0[u - 1]);
+        const int gy = std::abs(src.grey.ptr<uint8_t>(v + 1)[u] - src.grey.ptr<uint8_t>(v - 1)[u]);
+        if (gx + gy < 8) continue;  // flat: says nothing about the motion
+        I = g0[u];
+      }
+      const Eigen::Vector3f X((u - cx) / fx * z, (v - cy) / fy * z, z);
+      const Eigen::Vector3f Y = R * X + t;
+      if (Y.z() <= 0.05f) continue;
+      const float uu = fx * Y.x() / Y.z() + cx, vv = fy * Y.y() / Y.z() + cy;
+      if (!(uu >= 0.f && vv >= 0.f && uu <= W - 1.001f && vv <= H - 1.001f)) continue;
+      const float zd = dst.depth.at<float>(static_cast<int>(vv + 0.5f), static_cast<int>(uu + 0.5f));
+      if (!(zd > 0.f)) continue;
+      ++counted;
+      if (std::abs(Y.z() - zd) > std::max(0.03f, static_cast<float>(consistency) * Y.z())) {
+        sum += kTruncation;
+        continue;
+      }
+      ++consistent;
+      if (photometric) {
+        const int u0 = static_cast<int>(uu), v0 = static_cast<int>(vv);
+        const float a = uu - u0, b = vv - v0;
+        const uint8_t* r0 = dst.grey.ptr<uint8_t>(v0);
+        const uint8_t* r1 = dst.grey.ptr<uint8_t>(v0 + 1);
+        const float Id = (1 - b) * ((1 - a) * r0[u0] + a * r0[u0 + 1]) + b * ((1 - a) * r1[u0] + a * r1[u0 + 1]);
+        sum += std::min(static_cast<double>(std::abs(Id - I)), kTruncation);
+      }
+    }
+  }
+  StepScore s;
+  if (counted < 50) return s;
+  s.consistent = static_cast<double>(consistent) / counted;
+  s.cost = photometric ? sum / counted : kTruncation * (1.0 - s.consistent);
+  return s;
+}
+
+}  // namespace
 Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_index, WindowEstimate* out) {
   const std::string where = "rgbd window " + std::to_string(window_index) + ": ";
   const std::vector<std::string> problems = options_.validate();
@@ -228,86 +314,121 @@ Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_
 
   // Prepared frames: grey image, registered depth, mask; cached pyramids (prepareFrameCache).
   const int min_depth_pixels = static_cast<int>(std::ceil(options_.min_depth_fraction * W * H));
-  std::vector<double> depth_fractions;
-  int with_depth = 0, failed_steps = 0, retried_steps = 0;
+  std::vector<double> depth_fractions, costs, consistents;
+  int with_depth = 0, failed_steps = 0, gap_steps = 0, prior_kept = 0;
   std::vector<Chain> chains;
-  std::deque<std::pair<int, cv::Ptr<cv::rgbd::OdometryFrame>>> recent;  ///< tracked frames of the current chain
+  std::deque<Prepared> recent;  ///< the last tracked frames of the current chain, oldest first
   Eigen::Isometry3d last_step = Eigen::Isometry3d::Identity();
-  cv::Mat grey, small;
+  bool have_step = false;
+  cv::Mat grey;
   for (size_t k = 0; k < n; ++k) {
     const Frame& f = frames[k];
     if (!f.hasLidar()) continue;
-    cv::Mat depth;
+    Prepared cur;
+    cur.index = static_cast<int>(k);
     applyRegistration(impl_->tableFor(f.lidar_K, grid_K), f.lidar_depth, f.lidar_confidence, grid_K,
-                      options_.min_depth_m, options_.max_depth_m, options_.min_confidence, &depth);
-    cv::Mat mask = (depth == depth);  // not NaN
+                      options_.min_depth_m, options_.max_depth_m, options_.min_confidence, &cur.depth);
+    cv::Mat mask = (cur.depth == cur.depth);  // not NaN
     const int valid = cv::countNonZero(mask);
     depth_fractions.push_back(static_cast<double>(valid) / (W * H));
     if (valid < min_depth_pixels) continue;
     ++with_depth;
     if (needs_image) {
       cv::cvtColor(f.rgb, grey, cv::COLOR_BGR2GRAY);
-      cv::resize(grey, small, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+      cv::resize(grey, cur.grey, cv::Size(W, H), 0, 0, cv::INTER_AREA);
     }
-    cv::Ptr<cv::rgbd::OdometryFrame> of =
-        cv::rgbd::OdometryFrame::create(needs_image ? small.clone() : cv::Mat(), depth, mask);
+    cur.has_vio = f.has_vio;
+    cur.vio_world_from_camera = f.vio_world_from_camera;
+    cur.frame = cv::rgbd::OdometryFrame::create(cur.grey, cur.depth, mask);
     try {
-      odometry.prepareFrameCache(of, cv::rgbd::OdometryFrame::CACHE_ALL);
+      odometry.prepareFrameCache(cur.frame, cv::rgbd::OdometryFrame::CACHE_ALL);
     } catch (const cv::Exception& e) {
       return Status(StatusCode::kInvalidArgument, where + "frame " + std::to_string(k) + ": " + e.what());
     }
     if (options_.output_depth) {
-      out->depth[k] = depth;
+      out->depth[k] = cur.depth;
       out->depth_K[k] = grid_K;
       if (!f.lidar_confidence.empty()) {
-        cv::Mat conf_f, conf_grid;
+        cv::Mat conf_f;
         f.lidar_confidence.convertTo(conf_f, CV_32FC1);
-        applyRegistration(impl_->table, conf_f, cv::Mat(), grid_K, -1.0, 1e9, 0, &conf_grid);
-        out->depth_confidence[k] = conf_grid;
+        applyRegistration(impl_->table, conf_f, cv::Mat(), grid_K, -1.0, 1e9, 0, &out->depth_confidence[k]);
       }
     }
 
     bool linked = false;
     if (!recent.empty()) {
-      const Chain& chain = chains.back();
-      const Eigen::Isometry3d& prev_pose = chain.poses.back();
-      const Eigen::Isometry3d predicted = last_step * prev_pose;
-      int attempts = 0;
-      for (auto it = recent.rbegin(); it != recent.rend() && !linked; ++it, ++attempts) {
-        const int j = it->first;
-        const size_t pos = std::find(chain.frames.begin(), chain.frames.end(), j) - chain.frames.begin();
-        const Eigen::Isometry3d& pose_j = chain.poses[pos];
-        // Initial guesses: the constant-velocity prediction, then no motion.
-        for (const Eigen::Isometry3d& guess : {predicted * pose_j.inverse(), Eigen::Isometry3d::Identity()}) {
+      Chain& chain = chains.back();
+      const Eigen::Isometry3d predicted = last_step * chain.poses.back();  // camera_from_world of k
+      for (auto it = recent.rbegin(); it != recent.rend() && !linked; ++it) {
+        const Prepared& src = *it;
+        const size_t pos = std::find(chain.frames.begin(), chain.frames.end(), src.index) - chain.frames.begin();
+        const Eigen::Isometry3d& pose_src = chain.poses[pos];
+        // Guesses of dst_from_src: the VIO motion, the previous step (constant velocity), no motion.
+        std::vector<Eigen::Isometry3d> guesses;
+        const bool vio = options_.use_vio_prior && src.has_vio && cur.has_vio;
+        if (vio) guesses.push_back(cur.vio_world_from_camera.inverse() * src.vio_world_from_camera);
+        if (have_step) guesses.push_back(predicted * pose_src.inverse());
+        // Where VIO and constant velocity disagree, one of them is wrong (a VIO jump or freeze; a bad last step):
+        // both are aligned and the better score wins. Where they agree (or one is missing), the first is aligned
+        // and kept if consistent; the others (and no motion) only when it fails.
+        const bool disagree = vio && have_step && !closeMotions(guesses[0], guesses[1], options_);
+        guesses.push_back(Eigen::Isometry3d::Identity());
+        Eigen::Isometry3d best = Eigen::Isometry3d::Identity();
+        StepScore best_score;
+        bool best_is_guess = false;
+        for (size_t g = 0; g < guesses.size(); ++g) {
+          if (options_.keep_unrefined_guess) {
+            const StepScore sg = scoreStep(src, cur, grid_K, guesses[g], options_.consistency);
+            if (sg.consistent >= options_.min_consistent_fraction && sg.cost < best_score.cost) {
+              best_score = sg;
+              best = guesses[g];
+              best_is_guess = true;
+            }
+          }
           cv::Mat Rt;
           bool ok = false;
           try {
-            ok = odometry.compute(it->second, of, Rt, toRt(guess));
+            ok = odometry.compute(const_cast<cv::Ptr<cv::rgbd::OdometryFrame>&>(src.frame), cur.frame, Rt,
+                                  toRt(guesses[g]));
           } catch (const cv::Exception&) {
             ok = false;
           }
           if (ok && cv::checkRange(Rt)) {
-            const Eigen::Isometry3d step = fromRt(Rt);  // p_k = step p_j
-            Chain& c = chains.back();
-            const Eigen::Isometry3d pose_k = step * pose_j;
-            last_step = pose_k * c.poses.back().inverse();  // the motion since the last tracked frame
-            c.frames.push_back(static_cast<int>(k));
-            c.poses.push_back(pose_k);
-            linked = true;
-            break;
+            const Eigen::Isometry3d step = fromRt(Rt);  // p_dst = step p_src
+            const StepScore sc = scoreStep(src, cur, grid_K, step, options_.consistency);
+            if (sc.consistent >= options_.min_consistent_fraction && sc.cost < best_score.cost) {
+              best_score = sc;
+              best = step;
+              best_is_guess = false;
+            }
           }
+          const bool compared = disagree && g == 0;  // align the second guess too
+          if (!compared && std::isfinite(best_score.cost)) break;
         }
-        if (!linked) ++failed_steps;
+        if (!std::isfinite(best_score.cost)) {
+          ++failed_steps;
+          continue;
+        }
+        const Eigen::Isometry3d pose_k = best * pose_src;
+        last_step = pose_k * chain.poses.back().inverse();  // the motion since the last tracked frame
+        have_step = true;
+        chain.frames.push_back(static_cast<int>(k));
+        chain.poses.push_back(pose_k);
+        costs.push_back(best_score.cost);
+        consistents.push_back(best_score.consistent);
+        prior_kept += best_is_guess;
+        gap_steps += src.index != chain.frames[chain.frames.size() - 2] || src.index + 1 != static_cast<int>(k);
+        linked = true;
       }
-      if (linked && attempts > 0) ++retried_steps;
     }
     if (!linked) {
       // Tracking lost (or the first frame): a new chain starts here.
       chains.push_back(Chain{{static_cast<int>(k)}, {Eigen::Isometry3d::Identity()}});
       recent.clear();
+      have_step = false;
       last_step = Eigen::Isometry3d::Identity();
     }
-    recent.emplace_back(static_cast<int>(k), of);
+    recent.push_back(std::move(cur));
     while (static_cast<int>(recent.size()) > options_.max_gap_frames + 1) recent.pop_front();
   }
 
@@ -315,7 +436,10 @@ Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_
   out->diagnostics.emplace_back("median_depth_fraction", median(depth_fractions));
   out->diagnostics.emplace_back("chains", static_cast<double>(chains.size()));
   out->diagnostics.emplace_back("failed_steps", failed_steps);
-  out->diagnostics.emplace_back("retried_steps", retried_steps);
+  out->diagnostics.emplace_back("gap_steps", gap_steps);
+  out->diagnostics.emplace_back("prior_kept", prior_kept);
+  out->diagnostics.emplace_back("median_cost", median(costs));
+  out->diagnostics.emplace_back("median_consistent", median(consistents));
   const size_t needed = static_cast<size_t>(std::ceil(options_.min_tracked_fraction * n));
   if (static_cast<size_t>(with_depth) < needed)
     return Status(StatusCode::kUnsupported, where + "only " + std::to_string(with_depth) + " of " +

@@ -1,19 +1,33 @@
 // The `rgbd` window estimator: metric RGB-D odometry from the RGB image and the phone's LiDAR depth with OpenCV
-// contrib's rgbd module (cv::rgbd::RgbdICPOdometry by default: photometric + point-to-plane ICP, coarse to fine).
+// contrib's rgbd module (cv::rgbd::RgbdOdometry by default: dense photometric alignment of the grey image with the
+// depth, coarse to fine; RgbdICPOdometry and ICPOdometry as options).
 //
-// Per frame, the RGB image is converted to grey and resized to a working grid of `work_width` pixels (the LiDAR's
-// width by default: 256 x 144 for a 16:9 image), and the LiDAR depth is registered onto that grid with both
-// intrinsics: the phone's depth camera is the RGB camera (same centre, same axes) on another pixel grid (ARKit's
-// sceneDepth is 4:3, the RGB 16:9: the depth sees more above and below), so a working pixel takes the depth at the
-// LiDAR pixel its ray passes through (nearest; z-depth is unchanged). Invalid (NaN / 0), low-confidence, near and
-// far pixels are masked out.
+// Registration: per frame, the RGB image is converted to grey and resized to a working grid of `work_width` pixels
+// (the LiDAR's width by default: 256 x 144 for a 16:9 image), and the LiDAR depth is registered onto that grid with
+// both intrinsics: the phone's depth camera is the RGB camera (same centre, same axes) on another pixel grid
+// (ARKit's sceneDepth is 4:3, the RGB 16:9: the depth sees more above and below), so a working pixel takes the
+// depth of the LiDAR pixel its ray passes through (nearest; z-depth is unchanged). Invalid (NaN / 0),
+// low-confidence, near and far pixels are masked out.
 //
-// Frame-to-frame odometry through the window (initial guess: the previous step, then the identity); a step that
-// fails (too few points, a motion beyond max_translation / max_rotation) is retried against up to
-// `max_gap_frames` earlier tracked frames; where none links, tracking is lost and a new chain starts. The longest
-// chain is the window's estimate (other frames: pose_valid false). Frames without depth get no pose. Poses are
-// camera_from_world with the world = the chain's first camera; metric. Depth out: the registered LiDAR depth on the
-// working grid (metres), so the pipeline's anchor on it checks the registration (scale ~1.0).
+// Odometry: frame to frame through the window. The dense alignment converges only from a guess near the answer: at
+// 4 Hz a walker moves ~0.3 m between frames, and where the LiDAR sees only the pavement (a plane: its depth does not
+// change under motion along it) and the pavement's slabs repeat at about a step's length, a wrong basin aligns the
+// images about as well as the right one. Guesses: the phone's VIO motion between the two frames (`use_vio_prior`,
+// where both frames have a VIO pose) and the previous step (constant velocity); where they agree (within
+// prior_agreement_m / _deg) the first is aligned and kept if consistent; where they disagree (a VIO jump or freeze,
+// or a bad previous step) both are aligned and the better score wins; no motion is the last resort. A result is
+// scored on the two frames: the source's textured pixels with depth, moved into the destination, must find the
+// destination's depth within `consistency` (else they cost as much as the truncation) and the same grey level
+// (truncated absolute difference); a result with fewer than `min_consistent_fraction` consistent pixels is refused
+// (the guesses themselves compete with `keep_unrefined_guess`). A step is a failure when no candidate is
+// consistent; it is retried against up to `max_gap_frames` earlier tracked frames; where none links, tracking is
+// lost and a new chain starts. The longest chain is the window's estimate (other frames: pose_valid false). Frames
+// without usable depth get no pose. The motion comes from the alignment of RGB and LiDAR depth; the prior only picks
+// its starting point.
+//
+// Out: camera_from_world with the world = the chain's first camera, metric = true. Depth: the registered LiDAR depth
+// on the working grid (metres), so the pipeline's anchor on it checks the registration (scale ~1.0), and its
+// confidence (0 / 1 / 2 as float).
 //
 // Stateless between windows. Not thread-safe per instance (the OpenCV odometry object is reused); one instance per
 // thread.
@@ -39,26 +53,38 @@ const char* toString(RgbdMethod method);
 bool parseRgbdMethod(const std::string& name, RgbdMethod* out);
 
 struct RgbdOptions {
-  RgbdMethod method = RgbdMethod::kRgbdIcp;
+  RgbdMethod method = RgbdMethod::kRgbd;
   /// Width of the working grid (RGB resized, LiDAR registered onto it; aspect of the RGB kept), px, [32, 4096].
   /// 256 = the phone LiDAR's width: the registration is then 1:1 on a 1280x720 phone image.
   int work_width = 256;
-  double min_depth_m = 0.25;     ///< nearer LiDAR pixels are not used, m
-  double max_depth_m = 4.9;      ///< farther ones are not used (the phone's LiDAR saturates at 5 m), m
-  int min_confidence = 1;        ///< LiDAR confidence below this (0 low, 1 medium, 2 high) is not used; 0: ignored
-  double max_depth_diff_m = 0.07;  ///< correspondences whose depths differ more are rejected (cv::rgbd), m
+  double min_depth_m = 0.25;       ///< nearer LiDAR pixels are not used, m
+  double max_depth_m = 4.9;        ///< farther ones are not used (the phone's LiDAR saturates at 5 m), m
+  int min_confidence = 1;          ///< LiDAR confidence below this (0 low, 1 medium, 2 high) is not used; 0: ignored
+  double max_depth_diff_m = 0.07;  ///< cv::rgbd: correspondences whose depths differ more are rejected, m
   /// Share of the working pixels sampled per pyramid level (cv::rgbd maxPointsPart), (0, 1].
   double max_points_part = 0.15;
   /// Iterations per pyramid level, finest first (its size = the number of levels, 1..6).
-  std::vector<int> iterations = {7, 7, 10};
+  std::vector<int> iterations = {7, 7, 7};
   /// Minimum image gradient magnitude per pyramid level (rgbd, rgbd_icp); same size as `iterations`.
   std::vector<double> min_gradient = {10, 10, 10};
-  /// A step (frame to frame, 0.25 s at 4 Hz) that moves more than this is refused as a failure, m / degrees.
+  /// A step (frame to frame, 0.25 s at 4 Hz) that moves more than this is refused, m / degrees.
   double max_translation_m = 0.6;
   double max_rotation_deg = 30.0;
+  /// Use the frames' VIO poses for the first guess of each step (the result still comes from RGB + depth).
+  bool use_vio_prior = true;
+  /// VIO and constant-velocity guesses further apart than this disagree: both are aligned, the better score wins.
+  double prior_agreement_m = 0.1;
+  double prior_agreement_deg = 5.0;
+  /// Let an unrefined guess (the VIO motion, the previous step) win when it scores better than every alignment
+  /// (counted in the diagnostic prior_kept); false: only aligned results.
+  bool keep_unrefined_guess = false;
+  /// Scoring: a moved pixel is depth-consistent when |z - z_destination| <= max(consistency x z, 0.03 m), (0, 1).
+  double consistency = 0.03;
+  /// A candidate with fewer consistent pixels (of those that land on destination depth) fails, (0, 1).
+  double min_consistent_fraction = 0.6;
   /// Frames with fewer valid registered depth pixels than this share of the working grid get no pose, (0, 1).
   double min_depth_fraction = 0.05;
-  /// On a failed step, earlier tracked frames (up to this many back) to retry against, >= 0.
+  /// On a failed step, earlier tracked frames (up to this many back) to retry against, [0, 10].
   int max_gap_frames = 2;
   /// The window fails (Status) when the longest tracked chain has fewer frames than this share of the window.
   double min_tracked_fraction = 0.5;
@@ -88,7 +114,9 @@ class RgbdEstimator : public WindowEstimator {
 
   /// kInvalidArgument: no frames, an RGB image or intrinsics missing or inconsistent, invalid options.
   /// kUnsupported: too few frames with usable depth, or tracking covers less than min_tracked_fraction.
-  /// Diagnostics: frames_with_depth, tracked, chains, failed_steps, retried_steps, median_depth_fraction.
+  /// Diagnostics: frames_with_depth, median_depth_fraction, chains, tracked, failed_steps (links that found no
+  /// consistent candidate), gap_steps (linked past an untracked frame), prior_kept (steps where an unrefined
+  /// guess scored best), median_cost (grey levels), median_consistent (fraction).
   Status estimate(const std::vector<Frame>& frames, int64_t window_index, WindowEstimate* out) override;
 
  private:
