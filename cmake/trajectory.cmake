@@ -9,13 +9,21 @@ get_filename_component(UNI_NAV_TRAJECTORY_ROOT "${CMAKE_CURRENT_LIST_DIR}/.." AB
 set(UNI_NAV_TRAJECTORY_SRC ${UNI_NAV_TRAJECTORY_ROOT}/src/trajectory)
 
 set(UNI_NAV_TRAJECTORY_SOURCES "")
-foreach(f geometry selection anchor vio_check pipeline npy da3_estimator vio_estimator estimators source recover evaluation)
+foreach(f geometry selection anchor vio_check pipeline npy da3_estimator vio_estimator mono_estimator rgbd_estimator
+        estimators source recover evaluation)
   list(APPEND UNI_NAV_TRAJECTORY_SOURCES ${UNI_NAV_TRAJECTORY_SRC}/${f}.cpp)
 endforeach()
 add_library(uni_nav_trajectory ${UNI_NAV_TRAJECTORY_SOURCES})
 target_include_directories(uni_nav_trajectory PUBLIC ${UNI_NAV_TRAJECTORY_ROOT}/include ${EIGEN3_INCLUDE_DIRS}
                            ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(uni_nav_trajectory PUBLIC uni_nav_trajectory_io uni_nav_recording uni_nav_mcap ${OpenCV_LIBS})
+# mono: OpenCV video (Lucas-Kanade) and calib3d; rgbd: the contrib rgbd module (Debian libopencv-contrib-dev).
+foreach(m opencv_video opencv_calib3d opencv_rgbd)
+  if(NOT TARGET ${m})
+    message(FATAL_ERROR "${m} not found: install libopencv-contrib-dev (scripts/setup.sh)")
+  endif()
+endforeach()
+target_link_libraries(uni_nav_trajectory PUBLIC uni_nav_trajectory_io uni_nav_recording uni_nav_mcap ${OpenCV_LIBS}
+                      PRIVATE opencv_video opencv_calib3d opencv_rgbd)
 set_target_properties(uni_nav_trajectory PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_library(uni_nav_trajectory_synth ${UNI_NAV_TRAJECTORY_SRC}/da3_synth.cpp)

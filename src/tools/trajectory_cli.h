@@ -2,6 +2,7 @@
 // `--name=value`, numbers, "a,b,c" lists, and the `--set NAME=VALUE` of RecoveryOptions.
 #pragma once
 
+#include "../trajectory/backend_util.h"
 #include <sys/resource.h>
 
 #include <cstdlib>
@@ -99,11 +100,7 @@ inline bool setOption(const std::string& text, RecoveryOptions* o, std::string* 
 }
 
 /// Every problem of validate() as one line.
-inline std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : "; ") + x;
-  return s;
-}
+inline std::string joined(const std::vector<std::string>& v) { return joinProblems(v); }
 
 inline long peakRssMiB() {
   struct rusage ru {};

@@ -15,7 +15,7 @@ namespace {
 
 const char* kUsage = R"(uni_recover: metric camera trajectories from a phone recording (DA3 + LiDAR anchor)
 
-usage: uni_recover INPUT --backend da3|mono|rgbd|vio --out PREFIX [options]
+usage: uni_recover INPUT --backend da3|vio --out PREFIX [options]
        uni_recover INPUT --export-windows DIR [options]
 
 INPUT is a phone recording (.mcap, docs/recording-profile.md) or a TUM RGB-D dataset folder (rgb.txt, depth.txt,
@@ -35,8 +35,7 @@ Outputs (written as .partial, renamed when complete):
 backends:
   da3    Depth Anything 3 predictions per window from --da3-dir DIR (scripts/da3_predict.py on a GPU machine, or
          uni_da3_synth for DA3-like ones from a uni_synth recording)
-  mono   monocular up-to-scale estimator (CPU)
-  rgbd   metric RGB-D odometry (OpenCV rgbd) on RGB + LiDAR depth
+  mono, rgbd  not available yet (OpenCV estimators in the library, not accurate enough to offer: refused)
   vio    the phone's VIO, windows implausible for walking rejected
 
 options:
@@ -146,7 +145,7 @@ int main(int argc, char** argv) {
     if (!quiet) std::fprintf(stderr, "uni_recover: wrote %d windows to %s in %.1f s\n", windows, export_dir.c_str(), wall());
     return cli::kExitOk;
   }
-  if (job.backend.empty()) return usage("--backend is required (da3, mono, rgbd, vio)");
+  if (job.backend.empty()) return usage("--backend is required (da3, vio)");
   if (job.out_prefix.empty()) return usage("--out is required");
 
   tr::RecoverResult result;

@@ -49,7 +49,7 @@ Status applyParams(const std::string& backend, EstimatorOptions* o) {
 
 }  // namespace
 
-std::vector<std::string> estimatorNames() { return {"da3", "mono", "rgbd", "vio"}; }
+std::vector<std::string> estimatorNames() { return {"da3", "vio"}; }
 
 Status makeEstimator(const std::string& name, const EstimatorOptions& options, std::unique_ptr<WindowEstimator>* out) {
   EstimatorOptions o = options;
@@ -75,8 +75,11 @@ Status makeEstimator(const std::string& name, const EstimatorOptions& options, s
     return Status::ok();
   }
   if (name == "mono" || name == "rgbd") {
-    // mono_estimator.cpp / rgbd_estimator.cpp: create them here with their options.
-    return Status(StatusCode::kUnsupported, "backend '" + name + "' is not available in this build");
+    // mono_estimator.h / rgbd_estimator.h build, but their windows are not yet accurate enough on uni_synth to
+    // recover trajectories from (docs/trajectory-recovery.md, "Backends"): not offered until they are.
+    return Status(StatusCode::kUnsupported, "backend '" + name +
+                                                "' is not available yet: its window estimates are not accurate enough "
+                                                "(docs/trajectory-recovery.md); use da3 or vio");
   }
   std::string known;
   for (const auto& n : estimatorNames()) known += (known.empty() ? "" : ", ") + n;

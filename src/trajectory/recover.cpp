@@ -1,5 +1,7 @@
 #include "uni_nav/trajectory/recover.h"
 
+#include "backend_util.h"
+
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -19,12 +21,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : "; ") + x;
-  return s;
-}
-
 std::string segPath(const std::string& prefix, int n) { return prefix + ".seg" + std::to_string(n) + ".tum"; }
 
 Status renameTo(const std::string& partial, const std::string& path) {
@@ -38,7 +34,7 @@ Status openSource(const std::string& input, SourceOptions so, const RecoveryOpti
                   std::unique_ptr<FrameSource>* src, bool* input_error) {
   so.selection = options.selection;
   const std::vector<std::string> sp = so.validate();
-  if (!sp.empty()) return Status(StatusCode::kInvalidArgument, joined(sp));
+  if (!sp.empty()) return Status(StatusCode::kInvalidArgument, joinProblems(sp));
   Status st = openFrameSource(input, so, src);
   if (!st) *input_error = true;
   return st;
@@ -49,7 +45,7 @@ Status openSource(const std::string& input, SourceOptions so, const RecoveryOpti
 Status recoverTrajectory(const RecoverJob& job, const RecoverProgress& progress, RecoverResult* result) {
   *result = RecoverResult();
   const std::vector<std::string> problems = job.options.validate();
-  if (!problems.empty()) return Status(StatusCode::kInvalidArgument, joined(problems));
+  if (!problems.empty()) return Status(StatusCode::kInvalidArgument, joinProblems(problems));
   if (job.out_prefix.empty()) return Status(StatusCode::kInvalidArgument, "no output prefix");
   EstimatorOptions eo = job.estimator;
   eo.vio_check = job.options.vio_check;
@@ -204,7 +200,7 @@ Status exportWindows(const std::string& input, const std::string& dir, const Rec
   *windows = 0;
   *input_error = false;
   const std::vector<std::string> problems = options.validate();
-  if (!problems.empty()) return Status(StatusCode::kInvalidArgument, joined(problems));
+  if (!problems.empty()) return Status(StatusCode::kInvalidArgument, joinProblems(problems));
   source.decode_rgb = false;
   source.keep_encoded = true;
   std::unique_ptr<FrameSource> src;

@@ -666,6 +666,27 @@ TEST(TumRgbd, TheReaderGivesTheRecordingsFramesFromAFolderUniSynthWrote) {
   EXPECT_NE(st.message.find("--tum-intrinsics"), std::string::npos);
 }
 
+// --- The registry ---------------------------------------------------------------------------------------------------
+
+TEST(Registry, OffersDa3AndVioAndRefusesMonoAndRgbdWithTheReason) {
+  EXPECT_EQ(estimatorNames(), (std::vector<std::string>{"da3", "vio"}));
+  std::unique_ptr<WindowEstimator> est;
+  EstimatorOptions o;
+  o.da3_dir = tempDir();
+  ASSERT_TRUE(makeEstimator("da3", o, &est).isOk());
+  EXPECT_EQ(est->name(), "da3");
+  ASSERT_TRUE(makeEstimator("vio", EstimatorOptions(), &est).isOk());
+  EXPECT_EQ(est->name(), "vio");
+  for (const char* name : {"mono", "rgbd"}) {
+    const Status st = makeEstimator(name, EstimatorOptions(), &est);
+    EXPECT_EQ(st.code, StatusCode::kUnsupported) << name;
+    EXPECT_NE(st.message.find("not accurate enough"), std::string::npos) << st.message;
+  }
+  EXPECT_EQ(makeEstimator("sfm", EstimatorOptions(), &est).code, StatusCode::kInvalidArgument);
+  o.params = {{"vio.frobnicate", "1"}};
+  EXPECT_FALSE(makeEstimator("vio", o, &est).isOk());
+}
+
 // --- Evaluation -----------------------------------------------------------------------------------------------------
 
 std::vector<StampedPose> curve(double t0, double dt, int n) {
