@@ -243,7 +243,7 @@ class Tools(unittest.TestCase):
         with open(os.path.join(WORK, "bad.tum"), "w") as f:
             f.write("1 2 3\n")
         p = run("uni_eval_traj", os.path.join(WORK, "bad.tum"), "--gt", os.path.join(WORK, "rec.tum"), expect=2)
-        self.assertIn("line 1", p.stderr)
+        self.assertIn("bad.tum:1: expected 8 fields", p.stderr)
         run("uni_eval_traj", os.path.join(WORK, "nothing"), "--gt", os.path.join(WORK, "rec.tum"), expect=2)
 
     def test_damaged_input(self):
