@@ -38,5 +38,24 @@ inline Status checkRgbFrames(const std::vector<Frame>& frames, const std::string
   return Status::ok();
 }
 
+/// The start of an OpenCV backend's estimate(): invalid options (`problems`), no frames or bad RGB frames as a
+/// Status naming `where`; otherwise `out` reset to n frames without poses or depth, `metric` as given.
+inline Status beginWindow(const std::vector<std::string>& problems, const std::vector<Frame>& frames,
+                          const std::string& where, bool metric, WindowEstimate* out) {
+  if (!problems.empty()) return Status(StatusCode::kInvalidArgument, where + "options: " + joinProblems(problems));
+  if (frames.empty()) return Status(StatusCode::kInvalidArgument, where + "no frames");
+  Status s = checkRgbFrames(frames, where);
+  if (!s) return s;
+  const size_t n = frames.size();
+  *out = WindowEstimate();
+  out->metric = metric;
+  out->camera_from_world.assign(n, Eigen::Isometry3d::Identity());
+  out->pose_valid.assign(n, false);
+  out->depth.assign(n, cv::Mat());
+  out->depth_K.assign(n, PinholeIntrinsics());
+  out->depth_confidence.assign(n, cv::Mat());
+  return Status::ok();
+}
+
 }  // namespace trajectory
 }  // namespace uni_nav

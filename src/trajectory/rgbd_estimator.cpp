@@ -285,19 +285,9 @@ StepScore scoreStep(const Prepared& src, const Prepared& dst, const PinholeIntri
 }  // namespace
 Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_index, WindowEstimate* out) {
   const std::string where = "rgbd window " + std::to_string(window_index) + ": ";
-  const std::vector<std::string> problems = options_.validate();
-  if (!problems.empty()) return Status(StatusCode::kInvalidArgument, where + "options: " + joinProblems(problems));
-  if (frames.empty()) return Status(StatusCode::kInvalidArgument, where + "no frames");
-  Status s = checkRgbFrames(frames, where);
+  Status s = beginWindow(options_.validate(), frames, where, true, out);
   if (!s) return s;
   const size_t n = frames.size();
-  *out = WindowEstimate();
-  out->metric = true;
-  out->camera_from_world.assign(n, Eigen::Isometry3d::Identity());
-  out->pose_valid.assign(n, false);
-  out->depth.assign(n, cv::Mat());
-  out->depth_K.assign(n, PinholeIntrinsics());
-  out->depth_confidence.assign(n, cv::Mat());
 
   // The working grid of the first frame's RGB camera (checkRgbFrames: all frames have its size).
   const PinholeIntrinsics& rgb_K = frames[0].rgb_K;
