@@ -37,6 +37,8 @@ endforeach()
 add_executable(uni_da3_synth ${UNI_NAV_TRAJECTORY_ROOT}/src/tools/uni_da3_synth.cpp)
 target_link_libraries(uni_da3_synth uni_nav_trajectory_synth)
 target_link_libraries(uni_synth uni_nav_trajectory)
+# uni_synth's ground truth is written by the one TUM writer (tum.h).
+target_link_libraries(uni_nav_synth PUBLIC uni_nav_trajectory_io)
 
 install(TARGETS uni_recover uni_eval_traj uni_da3_synth RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(TARGETS uni_nav_trajectory uni_nav_trajectory_synth

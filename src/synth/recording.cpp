@@ -16,6 +16,7 @@
 #include "uni_nav/synth/route.h"
 #include "uni_nav/synth/scene.h"
 #include "uni_nav/synth/sensors.h"
+#include "uni_nav/trajectory/tum.h"
 
 namespace uni_nav {
 namespace synth {
@@ -41,13 +42,6 @@ mcap::Time toTime(uint64_t ns) {
   t.sec = static_cast<int64_t>(ns / 1000000000ull);
   t.nsec = static_cast<uint32_t>(ns % 1000000000ull);
   return t;
-}
-
-std::string formatClock(uint64_t ns) {
-  char buf[48];
-  std::snprintf(buf, sizeof(buf), "%" PRIu64 ".%09" PRIu64, static_cast<uint64_t>(ns / 1000000000u),
-                static_cast<uint64_t>(ns % 1000000000u));
-  return buf;
 }
 
 mcap::CameraCalibration calibration(const Intrinsics& k, uint64_t ns) {
@@ -495,14 +489,7 @@ Status writeRecording(const SynthOptions& o, const ProgressCallback& progress, S
       pm.orientation = {vq.x(), vq.y(), vq.z(), vq.w()};
       UNI_SYNTH_TRY(out.put(ch_pose, ns, pm));
       // Ground truth.
-      Eigen::Quaterniond q(pose.linear());
-      q.normalize();
-      if (q.w() < 0) q.coeffs() *= -1.0;
-      char line[256];
-      std::snprintf(line, sizeof(line), "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", formatClock(ns).c_str(),
-                    pose.translation().x(), pose.translation().y(), pose.translation().z(), q.x(), q.y(), q.z(),
-                    q.w());
-      tum += line;
+      tum += trajectory::tumLine(ns, pose);
       ++k;
       if (progress) progress(t, o.duration_s);
     } else if (ti == tmin) {
