@@ -91,7 +91,8 @@ catkin_package(
   LIBRARIES uni_nav_core uni_nav_ros_base uni_nav_mcap uni_nav_recording uni_nav_synth uni_nav_phone uni_nav_ros
             uni_nav_policy_core uni_nav_policy uni_nav_topomap uni_nav_privacy uni_nav_audit uni_nav_trajectory_io
             uni_nav_bag uni_nav_topomap_maker uni_nav_predict uni_nav_eval
-            uni_nav_eval_runner
+            uni_nav_eval_runner uni_nav_trajectory
+            uni_nav_trajectory_synth
   CATKIN_DEPENDS roscpp std_msgs geometry_msgs sensor_msgs nav_msgs diagnostic_msgs tf2_msgs visualization_msgs
                  topic_tools message_runtime
   DEPENDS EIGEN3)
@@ -211,6 +212,7 @@ install(TARGETS uni_policy_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTIN
 # uni_topomap: topological maps (numbered goal images + topomap.yaml) from a bag or a recording.
 include(cmake/topomap.cmake)
 include(cmake/trial_report.cmake)
+include(cmake/trajectory.cmake)
 include(cmake/privacy.cmake)
 include(cmake/training_data.cmake)  # mcap_to_bag, training bags, uni_export, uni_dataset_report
 # Fine-tuning (train_policy.py) and offline evaluation (uni_eval_policy): docs/training.md.

@@ -38,6 +38,7 @@ PACKAGES=(
   python3-matplotlib         # uni_trial_report's PNG plots
   opencv-data                # uni_anonymize's fallback detectors (Haar cascades in /usr/share/opencv4)
   python3-yaml               # uni_corpus' manifests (also pulled in by rospy)
+  libopencv-contrib-dev      # cv::rgbd odometry (trajectory recovery's rgbd backend)
 )
 # rviz (wheelchair.launch / demo.launch / inspect_recording.launch rviz:=true) pulls in Qt and OGRE: on request only.
 if [ "$with_rviz" = 1 ]; then PACKAGES+=(rviz); fi

@@ -13,6 +13,7 @@
 
 #include "uni_nav/cli.h"
 #include "uni_nav/synth/recording.h"
+#include "uni_nav/trajectory/source.h"
 
 using uni_nav::synth::SynthOptions;
 
@@ -43,6 +44,12 @@ options:
   --audio               add /audio (16 kHz mono pcm-s16)
   --pedestrians         add moving pedestrians
   --no-tum              do not write FILE.tum (the attachment is always written)
+  --occlude S:D         cover the camera from S for D seconds: RGB dark, LiDAR near-range  (repeatable)
+  --carry S:D           carry the rollator from S for D seconds: lifted, tilted up, swinging (repeatable)
+  --vio-failures-per-minute R  more VIO failure segments (Poisson); 1.7 ~ 35 % of 12 s chunks (default 0)
+  --tum-rgbd DIR        also write the recording as a TUM RGB-D folder (rgb/, depth/ registered to the RGB,
+                        rgb.txt, depth.txt, groundtruth.txt, intrinsics.txt; DIR.partial renamed)
+  --tum-rgbd-rate HZ    frames of the TUM folder: every frame (0) or a selection at HZ      (default 0)
   --violation V         a protocol violation in block 0 (repeatable): 'staircase' (climbs the door staircase
                         and comes back down backwards) or 'curb' (steps down the uncut curb into the road, turns
                         and mounts it again); recorded in scene.json route.events (violation_*, with phases)
@@ -59,13 +66,18 @@ int main(int argc, char** argv) {
   SynthOptions o;
   bool quiet = false;
   int64_t seed = static_cast<int64_t>(o.seed);
-  std::vector<std::string> violations;
+  std::vector<std::string> violations, occlusions, carries;
+  std::string tum_rgbd_dir;
+  double tum_rgbd_rate = 0.0;
   cli::Args args("uni_synth", kUsage);
   args.option("--out", &o.out_path).option("--seed", &seed).option("--duration", &o.duration_s);
   args.option("--camera-height", &o.camera_height_m).option("--fps", &o.fps).option("--render-scale", &o.render_scale);
   args.option("--width", &o.width).option("--height", &o.height).option("--jpeg-quality", &o.jpeg_quality);
   args.flag("--audio", &o.audio).flag("--pedestrians", &o.pedestrians).flag("--no-tum", &o.write_tum, false);
   args.repeated("--violation", &violations).flag("--quiet", &quiet);
+  args.repeated("--occlude", &occlusions).repeated("--carry", &carries);
+  args.option("--vio-failures-per-minute", &o.vio_failures_per_minute).option("--tum-rgbd", &tum_rgbd_dir);
+  args.option("--tum-rgbd-rate", &tum_rgbd_rate);
   if (auto rc = args.parse(argc, argv)) return *rc;
   if (seed < 0) return args.usage("--seed needs a non-negative integer");
   o.seed = static_cast<uint64_t>(seed);
@@ -73,6 +85,16 @@ int main(int argc, char** argv) {
     if (v != "staircase" && v != "curb") return args.usage("--violation needs 'staircase' or 'curb'");
     (v == "staircase" ? o.violation_staircase : o.violation_curb) = true;
   }
+  for (const auto* list : {&occlusions, &carries}) {
+    const std::string name = list == &occlusions ? "--occlude" : "--carry";
+    for (const auto& v : *list) {
+      std::vector<uni_nav::synth::TimeSpan> sp;
+      if (!uni_nav::synth::parseSpans(v, &sp) || sp.size() != 1)
+        return args.usage(name + " needs START:DURATION in seconds");
+      (list == &occlusions ? o.occlusions : o.carries).push_back(sp[0]);
+    }
+  }
+  if (!(tum_rgbd_rate >= 0.0 && tum_rgbd_rate <= 60.0)) return args.usage("--tum-rgbd-rate must be in [0, 60]");
   if (o.out_path.empty()) return args.usage("--out is required");
   const uni_nav::mcap::Status valid = o.validate();
   if (!valid) return args.usage(valid.message);
@@ -107,6 +129,15 @@ int main(int argc, char** argv) {
                  " messages)%s%s in %.1f s (%.3f s per recorded s), peak RSS %ld MiB\n",
                  o.out_path.c_str(), bytes, report.frames, report.messages, report.tum_path.empty() ? "" : " and ",
                  report.tum_path.c_str(), wall, wall / o.duration_s, ru.ru_maxrss / 1024);
+  }
+  if (!tum_rgbd_dir.empty()) {
+    int frames = 0;
+    const uni_nav::mcap::Status ts = uni_nav::trajectory::exportTumRgbd(o.out_path, tum_rgbd_dir, tum_rgbd_rate, &frames);
+    if (!ts) {
+      std::fprintf(stderr, "uni_synth: --tum-rgbd: %s\n", ts.describe().c_str());
+      return uni_nav::cli::kFailure;
+    }
+    if (!quiet) std::fprintf(stderr, "uni_synth: wrote the TUM RGB-D folder %s (%d frames)\n", tum_rgbd_dir.c_str(), frames);
   }
   return uni_nav::cli::kOk;
 }

@@ -53,83 +53,141 @@ Status bad(const std::string& origin, size_t line, const std::string& what) {
 
 }  // namespace
 
-Status parseTum(const std::string& text, const std::string& origin, TumTrajectory* out) {
-  TumTrajectory t;
+namespace {
+
+// The data lines of TUM-style text (blank lines skipped, `#` lines to comments), shared by parseTum and
+// forEachDataLine.
+Status forEachLineOfText(const std::string& text, const std::function<Status(const std::string&, int)>& on_line,
+                         std::vector<std::string>* comments) {
   std::istringstream in(text);
   std::string line;
-  size_t n = 0;
+  int n = 0;
   while (std::getline(in, line)) {
     ++n;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const size_t first = line.find_first_not_of(" \t");
     if (first == std::string::npos) continue;
     if (line[first] == '#') {
-      std::string c = line.substr(first + 1);
-      if (!c.empty() && c[0] == ' ') c.erase(0, 1);
-      t.comments.push_back(c);
+      if (comments) {
+        std::string c = line.substr(first + 1);
+        if (!c.empty() && c[0] == ' ') c.erase(0, 1);
+        comments->push_back(c);
+      }
       continue;
     }
-    std::istringstream fields(line);
-    std::vector<std::string> f;
-    std::string w;
-    while (fields >> w) f.push_back(w);
-    if (f.size() != 8)
-      return bad(origin, n, "expected 8 fields (t tx ty tz qx qy qz qw), got " + std::to_string(f.size()));
-    StampedPose p;
-    if (!parseStampNs(f[0], &p.stamp_ns))
-      return bad(origin, n, "time '" + f[0] + "' is not seconds with at most 9 decimals");
-    double v[7];
-    for (int i = 0; i < 7; ++i)
-      if (!parseDouble(f[i + 1], &v[i])) return bad(origin, n, "field " + std::to_string(i + 2) + " '" + f[i + 1] +
-                                                                   "' is not a finite number");
-    p.position = Eigen::Vector3d(v[0], v[1], v[2]);
-    Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
-    const double norm = q.norm();
-    if (!(norm >= 0.5 && norm <= 2.0))
-      return bad(origin, n, "quaternion norm " + std::to_string(norm) + " is not near 1");
-    p.orientation = q.normalized();
-    if (!t.poses.empty() && p.stamp_ns <= t.poses.back().stamp_ns)
-      return bad(origin, n, "time " + f[0] + " is not after the previous line's " + formatStamp(t.poses.back().stamp_ns));
-    t.poses.push_back(p);
+    Status st = on_line(line, n);
+    if (!st) return st;
   }
+  return Status::ok();
+}
+
+Status readText(const std::string& path, std::string* text) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status(StatusCode::kIoError, path + ": cannot open: " + std::strerror(errno));
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  if (in.bad()) return Status(StatusCode::kIoError, path + ": cannot read");
+  *text = buf.str();
+  return Status::ok();
+}
+
+}  // namespace
+
+Status parseTum(const std::string& text, const std::string& origin, TumTrajectory* out) {
+  TumTrajectory t;
+  Status st = forEachLineOfText(
+      text,
+      [&](const std::string& line, int line_no) -> Status {
+        const size_t n = static_cast<size_t>(line_no);
+        std::istringstream fields(line);
+        std::vector<std::string> f;
+        std::string w;
+        while (fields >> w) f.push_back(w);
+        if (f.size() != 8)
+          return bad(origin, n, "expected 8 fields (t tx ty tz qx qy qz qw), got " + std::to_string(f.size()));
+        StampedPose p;
+        if (!parseStampNs(f[0], &p.stamp_ns))
+          return bad(origin, n, "time '" + f[0] + "' is not seconds with at most 9 decimals");
+        double v[7];
+        for (int i = 0; i < 7; ++i)
+          if (!parseDouble(f[i + 1], &v[i]))
+            return bad(origin, n, "field " + std::to_string(i + 2) + " '" + f[i + 1] + "' is not a finite number");
+        p.position = Eigen::Vector3d(v[0], v[1], v[2]);
+        Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+        const double norm = q.norm();
+        if (!(norm >= 0.5 && norm <= 2.0))
+          return bad(origin, n, "quaternion norm " + std::to_string(norm) + " is not near 1");
+        p.orientation = q.normalized();
+        if (!t.poses.empty() && p.stamp_ns <= t.poses.back().stamp_ns)
+          return bad(origin, n,
+                     "time " + f[0] + " is not after the previous line's " + formatStamp(t.poses.back().stamp_ns));
+        t.poses.push_back(p);
+        return Status::ok();
+      },
+      &t.comments);
+  if (!st) return st;
   *out = std::move(t);
   return Status::ok();
 }
 
 Status readTum(const std::string& path, TumTrajectory* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status(StatusCode::kIoError, path + ": cannot open: " + std::strerror(errno));
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return Status(StatusCode::kIoError, path + ": cannot read");
-  return parseTum(text.str(), path, out);
+  std::string text;
+  Status st = readText(path, &text);
+  if (!st) return st;
+  return parseTum(text, path, out);
 }
 
-Status writeTum(const std::string& path, const TumTrajectory& trajectory) {
+Status forEachDataLine(const std::string& path, const std::function<Status(const std::string&, int)>& on_line,
+                       std::vector<std::string>* comments) {
+  std::string text;
+  Status st = readText(path, &text);
+  if (!st) return st;
+  return forEachLineOfText(text, on_line, comments);
+}
+
+std::string tumLine(const StampedPose& p) {
+  const Eigen::Quaterniond& q = p.orientation;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", formatStamp(p.stamp_ns).c_str(),
+                p.position.x(), p.position.y(), p.position.z(), q.x(), q.y(), q.z(), q.w());
+  return buf;
+}
+
+std::string tumLine(uint64_t stamp_ns, const Eigen::Isometry3d& world_from_camera) {
+  StampedPose p;
+  p.stamp_ns = stamp_ns;
+  p.position = world_from_camera.translation();
+  p.orientation = Eigen::Quaterniond(world_from_camera.linear()).normalized();
+  if (p.orientation.w() < 0) p.orientation.coeffs() *= -1.0;
+  return tumLine(p);
+}
+
+Status writeFileAtomically(const std::string& path, const std::string& text, bool rename) {
   const std::string partial = path + ".partial";
   {
     std::ofstream out(partial, std::ios::binary | std::ios::trunc);
     if (!out) return Status(StatusCode::kIoError, partial + ": cannot write: " + std::strerror(errno));
-    for (const std::string& c : trajectory.comments) out << "# " << c << "\n";
-    char buf[256];
-    for (const StampedPose& p : trajectory.poses) {
-      const Eigen::Quaterniond& q = p.orientation;
-      std::snprintf(buf, sizeof buf, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", formatStamp(p.stamp_ns).c_str(),
-                    p.position.x(), p.position.y(), p.position.z(), q.x(), q.y(), q.z(), q.w());
-      out << buf;
-    }
+    out << text;
     out.flush();
     if (!out) {
+      out.close();
       std::remove(partial.c_str());
       return Status(StatusCode::kIoError, partial + ": write failed");
     }
   }
-  if (std::rename(partial.c_str(), path.c_str()) != 0) {
+  if (rename && std::rename(partial.c_str(), path.c_str()) != 0) {
     const std::string why = std::strerror(errno);
     std::remove(partial.c_str());
     return Status(StatusCode::kIoError, "cannot rename " + partial + " to " + path + ": " + why);
   }
   return Status::ok();
+}
+
+Status writeTum(const std::string& path, const TumTrajectory& trajectory) {
+  std::string text;
+  for (const std::string& c : trajectory.comments) text += "# " + c + "\n";
+  for (const StampedPose& p : trajectory.poses) text += tumLine(p);
+  return writeFileAtomically(path, text);
 }
 
 std::optional<Eigen::Isometry3d> interpolatePose(const std::vector<StampedPose>& poses, uint64_t stamp_ns,

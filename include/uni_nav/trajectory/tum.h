@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,6 +26,7 @@ struct StampedPose {
   uint64_t stamp_ns = 0;  ///< recording clock
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  ///< unit (normalised on reading)
+  double seconds() const { return static_cast<double>(stamp_ns) * 1e-9; }
 };
 
 struct TumTrajectory {
@@ -47,6 +49,22 @@ Status readTum(const std::string& path, TumTrajectory* out);
 /// Writes `#` + comment lines, then one line per pose (stamps with 9 decimals, values with 9 decimals), to
 /// path.partial, renamed to path when complete (kIoError naming the file otherwise; no .partial left behind).
 Status writeTum(const std::string& path, const TumTrajectory& trajectory);
+
+/// One pose line as writeTum writes it: "123456.250000000 tx ty tz qx qy qz qw\n" (9 decimals everywhere).
+std::string tumLine(const StampedPose& pose);
+/// The same for a transform (world_from_camera); the quaternion with qw >= 0.
+std::string tumLine(uint64_t stamp_ns, const Eigen::Isometry3d& world_from_camera);
+
+/// The data lines of a file in the TUM style (trajectories, the TUM RGB-D benchmark's rgb.txt / depth.txt):
+/// `on_line(text, line number)` for each line that is not blank or a `#` comment (those go to `comments` when given,
+/// without the "#" and one following space), CR stripped; stops at the first error on_line returns. kIoError when
+/// the file cannot be read. parseTum reads its text the same way.
+Status forEachDataLine(const std::string& path, const std::function<Status(const std::string&, int)>& on_line,
+                       std::vector<std::string>* comments = nullptr);
+
+/// Writes text to path.partial, then renames it to path (rename = false leaves the .partial for the caller to
+/// rename once a set of files is complete). kIoError naming the file; no .partial left behind on a failed write.
+Status writeFileAtomically(const std::string& path, const std::string& text, bool rename = true);
 
 /// Pose at `stamp_ns` between the samples around it: position linear, rotation slerp (the shorter way). Exact at a
 /// sample's stamp. nullopt before the first or after the last sample, or between two samples more than max_gap_ns
