@@ -27,7 +27,7 @@ echo "[main]   policy (random-initialised ViNT, rollator topological map) -> way
 echo "[main]   (scripted enable button, pressed 1 s after the first waypoints) -> sim_chair"
 echo "[main] outputs: $out (trial bag, logs, report/); node logs: $ROS_HOME/log/"
 status=0
-python3 "$here/scripts/uni_sim_trials" --scenario curb_cut --trials 1 --time-limit "$limit" --show-monitor --out "$out" \
+/usr/bin/python3 "$here/scripts/uni_sim_trials" --scenario curb_cut --trials 1 --time-limit "$limit" --show-monitor --out "$out" \
   "$@" || status=$?
 echo
 echo "[main] what this shows: the loop closed through the real chain (frames rendered from the chair's pose, policy"

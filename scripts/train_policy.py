@@ -22,13 +22,21 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from uni_training.trainer import TrainError, TrainOptions, Trainer  # noqa: E402
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's exit status for a usage error: 64 (README, "Conventions"), not argparse's 2."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        self.exit(64, "%s: error: %s\n" % (self.prog, message))
+
+
 def parse_args(argv):
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog="train_policy.py",
         description="Fine-tune a released GNM / ViNT / NoMaD checkpoint, or train one from random initialisation, "
                     "on model-ready folders (ROOT/<dataset>/<traj>/{0..N-1}.jpg + traj_data.pkl, "
                     "ROOT/data_splits/<dataset>/{train,test}/traj_names.txt, ROOT/data_config.yaml).",
-        epilog="Exit status: 0 done; 2 bad options, data or checkpoint; 1 unexpected error; 130 interrupted "
+        epilog="Exit status: 0 done; 64 usage; 2 bad options, data or checkpoint; 1 unexpected error; 130 interrupted "
                "(continue with --resume).  Outputs in RUN_DIR: latest.pth (GNM/ViNT; NoMaD: ema_latest.pth) for "
                "export_policy.py, resume.pth, losses.csv, losses.png, train_config.json.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
