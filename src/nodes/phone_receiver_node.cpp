@@ -26,22 +26,13 @@
 #include "uni_nav/node_options.h"
 #include "uni_nav/percentile.h"
 #include "uni_nav/phone/camera_model.h"
+#include "uni_nav/phone/client.h"
 #include "uni_nav/phone/jpeg.h"
 #include "uni_nav/phone/latest_frame.h"
 #include "uni_nav/phone/server.h"
 #include "uni_nav/ros/params.h"
 
 namespace uni_nav {
-
-namespace {
-
-int64_t monoNs() {
-  timespec ts;
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
-}  // namespace
 
 // One frame handed from the source thread to the publisher thread (latest only).
 struct Item {
@@ -63,7 +54,7 @@ class PhoneReceiverNode {
     stale_pub_ = nh.advertise<std_msgs::Bool>("camera/stale", 1);
     updater_.setHardwareID(o_.source == "phone" ? "phone " + o_.bind_address + ":" + std::to_string(o_.port) : o_.url);
     updater_.add("camera receiver", this, &PhoneReceiverNode::diagnose);
-    start_ns_ = monoNs();
+    start_ns_ = phone::monotonicNs();
   }
 
   bool start() {
@@ -169,7 +160,7 @@ class PhoneReceiverNode {
         }
         Item it;
         it.bgr = frame;
-        it.receive_ns = monoNs();
+        it.receive_ns = phone::monotonicNs();
         it.capture_laptop_ns = it.receive_ns;  // no capture time from these sources: the arrival time
         it.info.width = static_cast<uint32_t>(frame.cols);
         it.info.height = static_cast<uint32_t>(frame.rows);
@@ -194,7 +185,7 @@ class PhoneReceiverNode {
   }
 
   void publish(Item& it) {
-    const int64_t now_mono = monoNs();
+    const int64_t now_mono = phone::monotonicNs();
     const ros::Time stamp = ros::Time::now() - ros::Duration().fromNSec(std::max<int64_t>(0, now_mono - it.capture_laptop_ns));
     const bool opencv = !it.bgr.empty();
     sensor_msgs::CompressedImage c;
@@ -298,7 +289,7 @@ class PhoneReceiverNode {
       ROS_WARN("phone_receiver: no intrinsics (no ~calibration_file, none from the source): camera_info is "
                "uncalibrated (K = 0)");
     }
-    const int64_t done = monoNs();
+    const int64_t done = phone::monotonicNs();
     std::lock_guard<std::mutex> lock(mutex_);
     ++published_;
     last_publish_ns_ = done;
@@ -322,7 +313,7 @@ class PhoneReceiverNode {
   }
 
   void onWatchdog(const ros::WallTimerEvent&) {
-    const int64_t now = monoNs();
+    const int64_t now = phone::monotonicNs();
     bool stale;
     double age;
     {
