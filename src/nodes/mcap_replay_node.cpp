@@ -310,10 +310,7 @@ int main(int argc, char** argv) {
   ros::NodeHandle nh, pnh("~");
   uni_nav::ReplayOptions o;
   uni_nav::ParamReader params(pnh);
-  params.read(o);
-  auto problems = params.problems();
-  const auto invalid = o.validate();
-  problems.insert(problems.end(), invalid.begin(), invalid.end());
+  auto problems = params.readAndValidate(o);
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
   uni_nav::McapReplayNode node(nh, pnh, o);
   if (!node.open()) return 1;

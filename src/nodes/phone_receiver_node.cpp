@@ -416,11 +416,8 @@ int main(int argc, char** argv) {
   ros::NodeHandle nh, pnh("~");
   uni_nav::ReceiverOptions o;
   uni_nav::ParamReader params(pnh);
-  params.read(o);
   params.allow("diagnostic_period");
-  auto problems = params.problems();
-  const auto invalid = o.validate();
-  problems.insert(problems.end(), invalid.begin(), invalid.end());
+  auto problems = params.readAndValidate(o);
   std::vector<uint8_t> key;
   if (o.source == "phone") {
     if (!o.key_file.empty()) {

@@ -206,11 +206,8 @@ int main(int argc, char** argv) {
   ros::NodeHandle pnh("~");
   uni_nav::SimCameraNodeOptions o;
   uni_nav::ParamReader params(pnh);
-  params.read(o);
   params.allow("diagnostic_period");
-  auto problems = params.problems();
-  const auto invalid = o.validate();
-  problems.insert(problems.end(), invalid.begin(), invalid.end());
+  auto problems = params.readAndValidate(o);
   uni_nav::SimCameraParams p;
   p.view.seed = static_cast<uint64_t>(std::max(0, o.seed));
   p.view.street_length = o.street_length;

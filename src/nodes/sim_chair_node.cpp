@@ -192,17 +192,14 @@ int main(int argc, char** argv) {
   ros::NodeHandle nh, pnh("~");
   uni_nav::SimChairNodeOptions o;
   uni_nav::ParamReader params(pnh);
-  params.read(o);
   params.allow("diagnostic_period");
-  auto problems = params.problems();
-  const auto invalid = o.validate();
-  problems.insert(problems.end(), invalid.begin(), invalid.end());
+  auto problems = params.readAndValidate(o);
   uni_nav::TraversabilityOptions t;
   t.max_step_height = o.street.max_step_height;
   const auto invalid_t = t.validate();
   problems.insert(problems.end(), invalid_t.begin(), invalid_t.end());
   std::unique_ptr<uni_nav::SimStreet> street;
-  if (o.street.seed >= 0 && invalid.empty()) {
+  if (o.street.seed >= 0 && problems.empty()) {
     std::string why;
     street = uni_nav::SimStreet::create(o.street.seed, o.street.length, &why);
     if (!street) problems.push_back("~street_seed: " + why);

@@ -196,11 +196,8 @@ int main(int argc, char** argv) {
   ros::NodeHandle nh, pnh("~");
   uni_nav::WaypointControllerNodeOptions o;
   uni_nav::ParamReader params(pnh);
-  params.read(o);
   params.allow("diagnostic_period");
-  auto problems = params.problems();
-  const auto invalid = o.validate();
-  problems.insert(problems.end(), invalid.begin(), invalid.end());
+  auto problems = params.readAndValidate(o);
   if (!uni_nav::reportParameterProblems(ros::this_node::getName(), problems)) return 1;
 
   uni_nav::WaypointControllerNode node(nh, pnh, o.controllerOptions(), o.base_frame, o.stamped);

@@ -25,6 +25,15 @@ class ParamReader {
   void read(Options& options) {
     options.visitParams([this](const char* name, auto& field) { get(name, field); });
   }
+  /// read(options), then every problem: type errors, unknown keys (problems()) and options.validate()'s.
+  template <class Options>
+  std::vector<std::string> readAndValidate(Options& options) {
+    read(options);
+    std::vector<std::string> all = problems();
+    const std::vector<std::string> invalid = options.validate();
+    all.insert(all.end(), invalid.begin(), invalid.end());
+    return all;
+  }
   /// Marks ~name as known without reading it (read elsewhere, e.g. by diagnostic_updater).
   void allow(const std::string& name) { known_.insert(name); }
 
