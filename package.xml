@@ -10,7 +10,7 @@
   <maintainer email="uni_nav@example.org">uni_nav developers</maintainer>
   <license>BSD-3-Clause</license>
 
-  <!-- Every key is a rosdep key (for rosdep install from the package's folder), except libtorch-dev and opencv-data,
+  <!-- Every key is a rosdep key (for rosdep install from the package's folder), except libtorch-dev, libopencv-contrib-dev and opencv-data,
        which have none: rosdep/uni_nav.yaml maps them to Debian's packages (README.md, "Install and packaging"). scripts/setup.sh installs the
        same Debian packages. Set UNI_NAV_CHAIR_SIDE=1 before rosdep for the chair-side build's dependencies only
        (-DUNI_NAV_CHAIR_SIDE=ON: docs/chair-side.md). -->
@@ -55,6 +55,7 @@
   <depend condition="$UNI_NAV_CHAIR_SIDE != 1">protobuf-dev</depend>
   <depend condition="$UNI_NAV_CHAIR_SIDE != 1">nlohmann-json-dev</depend>
   <depend condition="$UNI_NAV_CHAIR_SIDE != 1">libtorch-dev</depend>
+  <depend condition="$UNI_NAV_CHAIR_SIDE != 1">libopencv-contrib-dev</depend>  <!-- cv::rgbd (trajectory recovery) -->
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">libopenblas-dev</exec_depend>  <!-- torch's BLAS -->
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">python3-torch</exec_depend>     <!-- export_policy.py -->
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">python3-numpy</exec_depend>

@@ -1,11 +1,13 @@
 # A rosdep source for the dependencies in package.xml without a rosdep key of their own: Debian's LibTorch and
-# OpenCV's data files (the Haar cascades uni_anonymize falls back to); Slurm and munge (the uni_corpus_slurm test).
+# OpenCV's data files (the Haar cascades uni_anonymize falls back to) and contrib modules (cv::rgbd); Slurm and munge (the uni_corpus_slurm test).
 #   echo "yaml file://$(pwd)/rosdep/uni_nav.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/50-uni_nav.list
 #   rosdep update && rosdep install --from-paths . --ignore-src -y
 libtorch-dev:
   debian: [libtorch-dev]
 opencv-data:
   debian: [opencv-data]
+libopencv-contrib-dev:
+  debian: [libopencv-contrib-dev]
 slurm-wlm:
   debian: [slurm-wlm]
 munge:

@@ -42,6 +42,7 @@ KEYS = {
     "libtorch-dev": "libtorch-dev", "python3-torch": "python3-torch", "python3-numpy": "python3-numpy",
     "python3-pil": "python3-pil", "libopenblas0-pthread": "libopenblas-dev", "procps": "procps",
     "ros-robot-state-publisher": "robot_state_publisher", "python3-matplotlib": "python3-matplotlib",
+    "libopencv-contrib-dev": "libopencv-contrib-dev",  # cv::rgbd (trajectory recovery)
     # --tests
     "opencv-data": "opencv-data",
     "nodejs": "nodejs", "npm": "npm", "liburdfdom-tools": "liburdfdom-tools", "python3-skimage": "python3-skimage",
@@ -51,7 +52,7 @@ KEYS = {
     # --rviz
     "rviz": None,  # optional (setup.sh --rviz, launch args rviz:=true)
 }
-NO_ROSDEP_KEY = {"libtorch-dev", "opencv-data", "slurm-wlm", "munge"}  # keys in rosdep/uni_nav.yaml
+NO_ROSDEP_KEY = {"libtorch-dev", "opencv-data", "libopencv-contrib-dev", "slurm-wlm", "munge"}  # keys in rosdep/uni_nav.yaml
 
 
 def setup_packages(text):
