@@ -72,7 +72,7 @@ policy::RunnerFrame runnerFrame(const sensor_msgs::Image::ConstPtr& msg) {
 class PolicyNode {
  public:
   PolicyNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const PolicyNodeOptions& o, std::unique_ptr<policy::Policy> p)
-      : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_), schedule_(o.rate), runner_(policy_.get()) {
+      : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_), schedule_(o.rate), runner_(policy_.get(), schedule_.period()) {
     const auto& info = policy_->info();
     model_name_ = policy::toString(info.type);
     if (o_.image_transport == "compressed")

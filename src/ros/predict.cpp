@@ -178,7 +178,7 @@ JobStatus runPrediction(const PredictOptions& o, PredictResult* result,
   }
 
   StepSchedule schedule(o.rate);
-  PolicyRunner runner(policy.get());
+  PolicyRunner runner(policy.get(), schedule.period());
   std::vector<double> step_ms;
   JobStatus written;  // the first write error, if any
   auto runStep = [&](double t) {

@@ -132,6 +132,39 @@ TEST(PolicyRunner, FeedsTheNewestFrameOnceAndSkipsDuplicates) {
   EXPECT_EQ(runner.framesOffered(), 3u + 2u + 8u);
 }
 
+TEST(PolicyRunner, ALateOrMissedStepKeepsTheContextSpacing) {
+  auto policy = gnm();
+  PolicyRunner runner(policy.get(), 0.25);  // as policy_node and uni_predict make it: with the step period
+  int decodes = 0;
+  runner.offer(frame(20.23, &decodes));
+  RunnerStep s = runner.step(20.25);
+  EXPECT_EQ(s.frames_fed, 1);
+  // The step of 20.5 runs late (a loaded machine): frames captured after 20.5 wait for the next step, so the frame
+  // fed is the one of its grid time, 0.25 s after the previous one, as the context's slots expect.
+  for (double t : {20.33, 20.43, 20.53, 20.63}) runner.offer(frame(t, &decodes));
+  s = runner.step(20.5);
+  EXPECT_EQ(s.frames_fed, 1);
+  EXPECT_DOUBLE_EQ(s.step.stamp, 20.43);
+  // The steps of 20.75 and 21.0 were missed: the step of 21.25 feeds the newest frame at or before each grid time.
+  for (double t : {20.73, 20.83, 20.93, 21.03, 21.13, 21.23}) runner.offer(frame(t, &decodes));
+  s = runner.step(21.25);
+  EXPECT_EQ(s.frames_fed, 3);  // 20.73, 20.93, 21.23
+  EXPECT_DOUBLE_EQ(s.step.stamp, 21.23);
+  EXPECT_EQ(decodes, 5);
+  // Frames stamped after the step time only (a clock ahead of the step clock): the newest, rather than none.
+  runner.offer(frame(22.0, &decodes));
+  s = runner.step(21.5);
+  EXPECT_EQ(s.frames_fed, 1);
+  EXPECT_DOUBLE_EQ(s.step.stamp, 22.0);
+  // Without a period: the newest frame only (the rule before; a missed step leaves a hole in the context).
+  auto other = gnm();
+  PolicyRunner newest(other.get());
+  newest.offer(frame(20.23, &decodes));
+  newest.step(20.25);
+  for (double t : {20.73, 20.93, 21.23}) newest.offer(frame(t, &decodes));
+  EXPECT_EQ(newest.step(21.25).frames_fed, 1);
+}
+
 TEST(PolicyRunner, UndecodableFramesAndClockJumps) {
   auto policy = gnm();
   PolicyRunner runner(policy.get());

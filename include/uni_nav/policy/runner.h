@@ -74,10 +74,15 @@ struct RunnerStep {
 class PolicyRunner {
  public:
   /// The policy must outlive the runner; the caller serialises step() with its other uses of the policy.
-  explicit PolicyRunner(Policy* policy);
+  /// `step_period` (s, the StepSchedule's period; 0: none) lets timestamp mode keep the context's spacing when a
+  /// step runs late or steps are missed (a loaded machine): for every grid time since the previous step, up to this
+  /// one, a step feeds the newest frame captured at or before it (frames captured after the step's time wait for the
+  /// next step). Without a period, or when no frame is that old, the newest frame offered.
+  explicit PolicyRunner(Policy* policy, double step_period = 0.0);
 
-  /// A frame arrived (call in arrival order; thread-safe with step()). Timestamp mode keeps only the newest frame
-  /// until the next step; camera-rate mode keeps all of them.
+  /// A frame arrived (call in arrival order; thread-safe with step()). Timestamp mode keeps the newest frame (with a
+  /// step period: the frames since the last step, at most kMaxPending) until the next step; camera-rate mode keeps
+  /// all of them.
   void offer(RunnerFrame frame);
   /// One step at `time`: clock-jump check, feed (decode) what was offered since the last step, Policy::step.
   RunnerStep step(double time);
@@ -89,10 +94,16 @@ class PolicyRunner {
   uint64_t skipped() const { return skipped_; }
 
  private:
+  static constexpr size_t kMaxPending = 64;  ///< frames kept between steps (2 s at 30 fps)
+  static constexpr int kMaxCatchUp = 8;       ///< grid times fed by one late step at most
+  /// Timestamp mode with a step period: the frames to feed at `time` (see the constructor); re-queues the later ones.
+  std::vector<RunnerFrame> chooseFrames(std::vector<RunnerFrame> frames, std::optional<double> previous, double time);
+
   Policy* policy_;
   const bool camera_rate_;
+  const double period_;
   mutable std::mutex mutex_;          ///< guards pending_ and offered_
-  std::vector<RunnerFrame> pending_;  ///< timestamp mode: at most one
+  std::vector<RunnerFrame> pending_;  ///< arrival order
   uint64_t offered_ = 0;
   std::optional<double> last_time_, last_fed_stamp_;
   std::string frame_id_;
