@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """uni_corpus end to end (issue 16) on three short uni_synth recordings (320x180, 10 fps), with the real tools:
-uni_mcap validate, the ground-truth trajectory (uni_synth's exact REC.tum; uni_recover is issue 11), uni_anonymize,
+uni_mcap validate, the ground-truth trajectory (uni_synth's exact REC.tum) and, once, uni_recover's (vio backend), uni_anonymize,
 mcap_to_bag --trajectory, uni_dataset_report, uni_audit, and at the corpus level uni_export and uni_dataset_report.
 
 1. a full run (YAML manifest with outings, operators, cities, rigs, split hints; -j 2): every recording done, every
@@ -320,6 +320,21 @@ p = run(UC + ["run", "corpus.csv", "--out", "csvout", "--trajectory-source", "gr
               "validate,recover,export", "--corpus-steps", "dataset"])
 s = summary("csvout")
 check(s["finished"] == 2 and s["recordings_detail"][1]["operator"] == "ben", "CSV manifest: 2 done")
+# The real recovery: uni_recover (the vio backend: DA3's predictions need a GPU) -> export -> report, on a recording
+# long enough for its 48-frame windows; the accepted segments become the dataset's trajectories.
+os.makedirs("reclong")
+run([synth, "--out", "reclong/walk.mcap", "--seed", 4, "--duration", 40, "--width", 320, "--height", 180, "--fps", 10,
+     "--quiet"])
+p = run(UC + ["run", "reclong", "--out", "recovered", "--backend", "vio", "--steps", "validate,recover,export,report",
+              "--corpus-steps", "dataset"])
+rep = json.load(open("recovered/recordings/walk/recover/walk.report.json"))
+accepted = ["walk_seg%d" % seg["index"] for seg in rep["segments"] if seg["accepted"]]
+exported = sorted(d for d in os.listdir("recovered/dataset/uni") if os.path.isdir(os.path.join("recovered/dataset/uni", d)))
+check(summary("recovered")["finished"] == 1 and rep["format"] == "uni_recover report 1" and rep["backend"] == "vio",
+      "uni_recover through uni_corpus: done, its report: %s" % p.stdout)
+check(accepted and all(any(e.startswith(a) for e in exported) for a in accepted) and
+      all(any(e.startswith(a) for a in accepted) for e in exported),
+      "the accepted segments %s are the exported trajectories %s" % (accepted, exported))
 p = run(UC + ["run", "rec", "--out", "folderout", "--trajectory-source", "ground-truth", "--steps", "validate",
               "--corpus-steps", "none"])
 check(summary("folderout")["finished"] == 3, "a folder: 3 recordings")
