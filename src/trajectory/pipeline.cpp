@@ -692,11 +692,12 @@ struct Recovery::Impl {
     if (!st) {
       ++windows_failed;
       wj["status"] = "failed";
-      wj["reason"] = "estimator_failed: " + st.message;
+      const std::string why = st.message;
+      wj["reason"] = "estimator_failed: " + why;
       wj["diagnostics"] = diag;
       self->windows_.push_back(wj);
       if (!(st = closeSegment("estimator_failed"))) return st;
-      failed_reasons.push_back("window " + std::to_string(w.index) + ": " + st.message);
+      failed_reasons.push_back("window " + std::to_string(w.index) + ": " + why);
       failed_windows.insert(w.index);
       for (const Frame& f : w.frames) {
         if (f.index > last_assigned &&

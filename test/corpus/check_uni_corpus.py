@@ -335,6 +335,9 @@ check(summary("recovered")["finished"] == 1 and rep["format"] == "uni_recover re
 check(accepted and all(any(e.startswith(a) for e in exported) for a in accepted) and
       all(any(e.startswith(a) for a in accepted) for e in exported),
       "the accepted segments %s are the exported trajectories %s" % (accepted, exported))
+rejected = [seg for seg in rep["segments"] if not seg["accepted"]]
+check(all(len(seg["reason"].split(":", 1)[1].strip()) > 10 for seg in rejected),
+      "every rejected segment says why: %s" % [seg["reason"] for seg in rejected])
 p = run(UC + ["run", "rec", "--out", "folderout", "--trajectory-source", "ground-truth", "--steps", "validate",
               "--corpus-steps", "none"])
 check(summary("folderout")["finished"] == 3, "a folder: 3 recordings")
