@@ -2,27 +2,31 @@
 """End-to-end training experiment on a synthetic corpus (a benchmark, not a CI test; docs/training.md).
 
   bench_training_experiment.py --out DIR [--outings 6] [--test-outings 2] [--duration 90] [--models gnm,vint,nomad]
-                               [--epochs 3] [--ablation-model vint] [--trajectory gt|recover] [--export builtin|cmd]
+                               [--epochs 3] [--ablation-model vint] [--trajectory gt|recover] [--export cmd|builtin]
 
 Stages, each replaceable:
-  1. corpus      uni_synth, one recording per outing (seeds 101, 102, ...; 160x90 RGB cast at full size)
+  1. corpus      uni_synth, one recording per outing (seeds 101, 102, ...; --width x --height at --fps)
   2. trajectory  gt: the recording's ground truth (REC.tum beside REC.mcap, a valid single segment in uni_recover's
-                 output format, CONTRACTS.md section 2); recover: --recover-cmd, e.g.
-                 "uni_recover {mcap} --backend da3 --out {prefix}" (its accepted PREFIX.seg<N>.tum are read)
-  3. export      builtin: a MINIMAL STAND-IN for uni_export, inside this script only, until uni_export lands (4 Hz
-                 frames picked by uni_topomap --spacing-s 0.25, poses of the trajectory at those stamps, segments
-                 cut into parts of at most --part-frames frames, splits by outing, metric_waypoint_spacing = the
-                 mean 4 Hz step while moving);
-                 cmd: --export-cmd, e.g. "uni_export {recordings} --trajectories {trajectories} --out {root}
-                 --name synth --test-outings {test_outings}", which must write ROOT/synth in the model-ready format
+                 output format, CONTRACTS.md section 2); recover: the --recover-cmd command(s) (repeatable, run in
+                 order), by default "{bin}/uni_recover {mcap} --backend vio --out {prefix} --quiet"; their
+                 PREFIX.report.json + PREFIX.seg<N>.tum (accepted segments) are the trajectory. DA3 on a synthetic
+                 recording: --recover-cmd "{bin}/uni_da3_synth {mcap} --out {prefix}.da3 --quiet"
+                 --recover-cmd "{bin}/uni_recover {mcap} --backend da3 --da3-dir {prefix}.da3 --out {prefix} --quiet"
+  3. export      cmd (default): --export-cmd, by default "{bin}/uni_export {root} {inputs} --name synth
+                 --test-outings {test_outings} --overwrite --quiet" ({inputs}: REC.mcap=TRAJECTORY per outing, the
+                 TUM or the recovery PREFIX), which must write ROOT/synth in the model-ready format;
+                 builtin: a minimal stand-in for uni_export inside this script (4 Hz frames picked by uni_topomap
+                 --spacing-s 0.25, poses of the trajectory at those stamps, segments cut into parts of at most
+                 --part-frames frames, splits by outing, metric_waypoint_spacing = the mean 4 Hz step while moving)
   4. train       train_policy.py from random initialisation for each model (the paper's recipe except the number of
                  epochs and the warm-up, which a CPU budget dictates); the stationary ablation: the ablation model
                  again with --drop-windows stationary and --drop-windows random
   5. export      export_policy.py of every checkpoint, and of a random initialisation per model (the "untrained" column)
   6. evaluate    uni_eval_policy on the held-out outings: all models, both baselines, paired comparisons; the tables
                  are printed and kept in DIR/eval/report.md
-Stages whose outputs exist are skipped (rerun with --force-stage NAME...), so an interrupted experiment continues.
-Prints the training throughput (examples/s per model on this machine, the median over epochs).
+In the commands, {bin} is --bin-dir. Stages whose outputs exist are skipped (rerun with --force-stage NAME...), so
+an interrupted experiment continues. Prints the training throughput (examples/s per model on this machine, the
+median over epochs).
 """
 import argparse
 import csv
@@ -37,6 +41,7 @@ import subprocess
 import sys
 import time
 
+DEFAULT_RECOVER = "{bin}/uni_recover {mcap} --backend vio --out {prefix} --quiet"
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 
@@ -97,22 +102,44 @@ def sample_poses(track, stamps):
     return out
 
 
-def segments_of(mcap, mode, recover_cmd, work):
-    """[(segment name, TUM path)] for one recording."""
+def fmt_cmd(template, **values):
+    """A command template -> argv; every value is shell-quoted before substitution (paths with spaces stay one
+    argument; a value holding several arguments, like {inputs}, is quoted piece by piece by the caller)."""
+    return shlex.split(template.format(**{k: v if isinstance(v, Raw) else shlex.quote(v) for k, v in values.items()}))
+
+
+class Raw(str):
+    """A template value already quoted (several arguments)."""
+
+
+def trajectory_of(mcap, mode, recover_cmds, work, bin_dir):
+    """The trajectory of one recording as uni_export takes it: the TUM path (gt) or the recovery PREFIX (recover;
+    the recovery runs when PREFIX.report.json is missing)."""
     if mode == "gt":
         tum = mcap[:-5] + ".tum"
         if not os.path.isfile(tum):
             sys.exit(f"[experiment] {tum}: no ground truth beside {mcap}")
-        return [("seg0", tum)]
+        return tum
+    os.makedirs(work, exist_ok=True)
     prefix = os.path.join(work, os.path.basename(mcap)[:-5])
-    if not glob.glob(prefix + ".seg*.tum"):
-        sh(shlex.split(recover_cmd.format(mcap=mcap, prefix=prefix)))
-    segs = sorted(glob.glob(prefix + ".seg*.tum"), key=lambda p: int(p.rsplit(".seg", 1)[1][:-4]))
+    if not os.path.isfile(prefix + ".report.json"):
+        for template in recover_cmds:
+            sh(fmt_cmd(template, mcap=mcap, prefix=prefix, bin=bin_dir))
+    if not os.path.isfile(prefix + ".report.json"):
+        sys.exit(f"[experiment] {prefix}.report.json: the recovery command wrote no report")
+    return prefix
+
+
+def segments_of(trajectory):
+    """[(segment name, TUM path)] of a trajectory from trajectory_of() (the builtin export's input)."""
+    if trajectory.endswith(".tum"):
+        return [("seg0", trajectory)]
+    segs = sorted(glob.glob(trajectory + ".seg*.tum"), key=lambda p: int(p.rsplit(".seg", 1)[1][:-4]))
     return [(os.path.basename(p).rsplit(".", 2)[1], p) for p in segs]
 
 
 # ------------------------------------------------------------------------------------------------------------------
-# The built-in stand-in exporter (until uni_export merges)
+# The built-in stand-in exporter (--export builtin; uni_export is the real one)
 # ------------------------------------------------------------------------------------------------------------------
 
 def builtin_export(recordings, trajectories, root, name, test_outings, bin_dir, part_frames):
@@ -199,6 +226,10 @@ def main():
     ap.add_argument("--test-outings", type=int, default=2, help="the last N outings are held out")
     ap.add_argument("--duration", type=float, default=90.0, help="seconds per outing")
     ap.add_argument("--first-seed", type=int, default=101)
+    ap.add_argument("--width", type=int, default=160, help="uni_synth RGB width")
+    ap.add_argument("--height", type=int, default=90, help="uni_synth RGB height")
+    ap.add_argument("--fps", type=float, default=30.0, help="uni_synth camera / depth / VIO rate (at least 4: the "
+                    "exports keep 4 Hz)")
     ap.add_argument("--pedestrians", action="store_true")
     ap.add_argument("--models", default="gnm,vint,nomad")
     ap.add_argument("--epochs", type=int, default=3)
@@ -212,10 +243,14 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--workers", type=int, default=0)
     ap.add_argument("--trajectory", choices=["gt", "recover"], default="gt")
-    ap.add_argument("--recover-cmd", default="uni_recover {mcap} --backend da3 --out {prefix}")
-    ap.add_argument("--export", choices=["builtin", "cmd"], default="builtin")
-    ap.add_argument("--export-cmd", default="uni_export {recordings} --trajectories {trajectories} --out {root} "
-                                            "--name synth --test-outings {test_outings}")
+    ap.add_argument("--recover-cmd", action="append", help="--trajectory recover: a command ({mcap}, {prefix}, "
+                    "{bin}) that writes PREFIX.report.json + PREFIX.seg<N>.tum; repeat for several, run in order "
+                    "(default: " + DEFAULT_RECOVER + ")")
+    ap.add_argument("--export", choices=["cmd", "builtin"], default="cmd")
+    ap.add_argument("--export-cmd", default="{bin}/uni_export {root} {inputs} --name synth "
+                                            "--test-outings {test_outings} --overwrite --quiet",
+                    help="--export cmd: {root}, {inputs} (REC.mcap=TRAJECTORY per outing), {test_outings} "
+                    "(comma-separated), {bin}")
     ap.add_argument("--part-frames", type=int, default=120, help="builtin export: trajectories of at most this many "
                     "frames (UNI's export: ~108 per trajectory); 0: one per segment")
     ap.add_argument("--eval-stride", type=int, default=1)
@@ -238,8 +273,8 @@ def main():
         mcap = os.path.join(corpus, f"{outing}.mcap")
         if "corpus" in a.force_stage or not os.path.isfile(mcap):
             cmd = [os.path.join(a.bin_dir, "uni_synth"), "--out", mcap, "--seed", str(a.first_seed + k),
-                   "--duration", str(a.duration), "--width", "160", "--height", "90", "--render-scale", "1",
-                   "--quiet"]
+                   "--duration", str(a.duration), "--width", str(a.width), "--height", str(a.height),
+                   "--fps", str(a.fps), "--render-scale", "1", "--quiet"]
             if a.pedestrians:
                 cmd.append("--pedestrians")
             sh(cmd)
@@ -252,17 +287,19 @@ def main():
     ds = os.path.join(root, "synth")
     if "export" in a.force_stage or not os.path.isdir(ds):
         t0 = time.monotonic()
-        os.makedirs(root, exist_ok=True)
-        trajectories = {o: segments_of(m, a.trajectory, a.recover_cmd, os.path.join(out, "recovery"))
-                        for o, m in recordings}
+        trajectories = {o: trajectory_of(m, a.trajectory, a.recover_cmd or [DEFAULT_RECOVER],
+                                         os.path.join(out, "recovery"), a.bin_dir) for o, m in recordings}
         if a.export == "builtin":
             log("export: the built-in stand-in for uni_export (frames via uni_topomap, poses of the trajectory)")
-            builtin_export(recordings, trajectories, root, "synth", set(test_outings), a.bin_dir, a.part_frames)
+            os.makedirs(root, exist_ok=True)
+            builtin_export(recordings, {o: segments_of(t) for o, t in trajectories.items()}, root, "synth",
+                           set(test_outings), a.bin_dir, a.part_frames)
         else:
-            sh(shlex.split(a.export_cmd.format(
-                recordings=" ".join(m for _, m in recordings),
-                trajectories=",".join(p for o in trajectories for _, p in trajectories[o]),
-                root=root, test_outings=",".join(test_outings))))
+            inputs = " ".join(shlex.quote(f"{m}={trajectories[o]}") for o, m in recordings)
+            sh(fmt_cmd(a.export_cmd, root=root, inputs=Raw(inputs), test_outings=",".join(test_outings),
+                       bin=a.bin_dir))
+            if not os.path.isdir(ds):
+                sys.exit(f"[experiment] {ds}: the export command did not write the dataset")
         timings["export_s"] = time.monotonic() - t0
 
     # 4. train, 5. export the policies
