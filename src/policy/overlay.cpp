@@ -96,10 +96,11 @@ cv::Mat drawWaypointOverlay(const cv::Mat& image, const OverlayInput& in, std::v
   };
   put(in.text, cv::Scalar(255, 255, 255));
   if (in.reached_goal) put("GOAL REACHED (the controller stops)", cv::Scalar(80, 220, 80));
-  int in_frame = 0, in_band = 0;
+  int in_frame = 0, in_band = 0, outside = 0;  // outside: ahead of the camera, projected off the canvas
   for (const OverlayPoint& o : pts) {
     in_frame += o.in_frame ? 1 : 0;
     in_band += (o.on_canvas && !o.in_frame) ? 1 : 0;
+    outside += (o.projected && !o.on_canvas) ? 1 : 0;
   }
   char buf[160];
   if (!in.have_intrinsics) {
@@ -107,8 +108,12 @@ cv::Mat drawWaypointOverlay(const cv::Mat& image, const OverlayInput& in, std::v
   } else if (!in.have_pose) {
     put("no tf for the overlay: waypoints not projected (see the inset)", cv::Scalar(0, 200, 255));
   } else {
-    std::snprintf(buf, sizeof(buf), "%zu waypoints: %d in view, %d below it, %d behind the camera (inset: all)",
-                  pts.size(), in_frame, in_band, behind);
+    if (outside > 0)
+      std::snprintf(buf, sizeof(buf), "%zu waypoints: %d in view, %d below it, %d beside it, %d behind the camera",
+                    pts.size(), in_frame, in_band, outside, behind);
+    else
+      std::snprintf(buf, sizeof(buf), "%zu waypoints: %d in view, %d below it, %d behind the camera (inset: all)",
+                    pts.size(), in_frame, in_band, behind);
     put(buf, cv::Scalar(200, 200, 200));
   }
   std::snprintf(buf, sizeof(buf), "inset: top-down, rings 1 m");
