@@ -1,8 +1,8 @@
 // policy_node: GNM / ViNT / NoMaD on LibTorch (uni_nav::policy::Policy) between the camera and the waypoint
 // controller. See README.md, "ROS API".
 //
-// Camera callbacks offer each message to the policy runner (uni_nav/policy/runner.h: it keeps the newest, decodes
-// only what a step uses); a timer at the grid times k / ~rate (its own callback queue and thread, so inference never
+// Camera callbacks offer each message to the policy runner (uni_nav/policy/runner.h: it keeps the frame of each
+// step time, decodes only what a step uses); a timer at the grid times k / ~rate (its own callback queue and thread, so inference never
 // delays the subscribers) runs a policy step and publishes waypoints stamped with the frame's capture time, in
 // ~base_frame (the camera mount from tf, policy/camera_mount.h). uni_predict runs the same runner offline. While
 // frames are stale, the context is not full, no goal is set or tf is missing, no waypoints are published (the
