@@ -2,8 +2,8 @@
 // controller. See README.md, "ROS API".
 //
 // Camera callbacks offer each message to the policy runner (uni_nav/policy/runner.h: it keeps the frame of each
-// step time, decodes only what a step uses); a timer at the grid times k / ~rate (its own callback queue and thread, so inference never
-// delays the subscribers) runs a policy step and publishes waypoints stamped with the frame's capture time, in
+// step time, decodes only what a step uses); a timer at the grid times k / ~rate (its own callback queue and
+// thread, so inference never delays the subscribers) runs a policy step and publishes waypoints stamped with the frame's capture time, in
 // ~base_frame (the camera mount from tf, policy/camera_mount.h). uni_predict runs the same runner offline. While
 // frames are stale, the context is not full, no goal is set or tf is missing, no waypoints are published (the
 // controller then stops by its own timeout) and diagnostics say why.
@@ -72,7 +72,11 @@ policy::RunnerFrame runnerFrame(const sensor_msgs::Image::ConstPtr& msg) {
 class PolicyNode {
  public:
   PolicyNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const PolicyNodeOptions& o, std::unique_ptr<policy::Policy> p)
-      : o_(o), policy_(std::move(p)), tf_listener_(tf_buffer_), schedule_(o.rate), runner_(policy_.get(), schedule_.period()) {
+      : o_(o),
+        policy_(std::move(p)),
+        tf_listener_(tf_buffer_),
+        schedule_(o.rate),
+        runner_(policy_.get(), schedule_.period()) {
     const auto& info = policy_->info();
     model_name_ = policy::toString(info.type);
     if (o_.image_transport == "compressed")

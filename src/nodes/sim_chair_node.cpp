@@ -31,7 +31,11 @@ class SimChairNode {
   SimChairNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const ChairSimulatorOptions& options, double rate,
                const std::string& odom_frame, const std::string& base_frame, bool publish_tf, double x, double y,
                double yaw, const StreetParams& street, std::unique_ptr<SimStreet> sim_street)
-      : sim_(options, x, y, yaw), street_(std::move(sim_street)), odom_frame_(odom_frame), base_frame_(base_frame), publish_tf_(publish_tf) {
+      : sim_(options, x, y, yaw),
+        street_(std::move(sim_street)),
+        odom_frame_(odom_frame),
+        base_frame_(base_frame),
+        publish_tf_(publish_tf) {
     odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 10);
     event_pub_ = pnh.advertise<ChairEvent>("event", 1, true);
     if (street_) {
