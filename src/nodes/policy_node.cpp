@@ -3,10 +3,10 @@
 //
 // Camera callbacks offer each message to the policy runner (uni_nav/policy/runner.h: it keeps the frame of each
 // step time, decodes only what a step uses); a timer at the grid times k / ~rate (its own callback queue and
-// thread, so inference never delays the subscribers) runs a policy step and publishes waypoints stamped with the frame's capture time, in
-// ~base_frame (the camera mount from tf, policy/camera_mount.h). uni_predict runs the same runner offline. While
-// frames are stale, the context is not full, no goal is set or tf is missing, no waypoints are published (the
-// controller then stops by its own timeout) and diagnostics say why.
+// thread, so inference never delays the subscribers) runs a policy step and publishes waypoints stamped with the
+// frame's capture time, in ~base_frame (the camera mount from tf, policy/camera_mount.h). uni_predict runs the same
+// runner offline. While frames are stale, the context is not full, no goal is set or tf is missing, no waypoints are
+// published (the controller then stops by its own timeout) and diagnostics say why.
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <nav_msgs/Path.h>
 #include <ros/callback_queue.h>
