@@ -124,12 +124,13 @@ class JoyPublishersTest(unittest.TestCase):
         self.assertTrue(wait_for(lambda: len(state.since(0)) > 5, 20.0), "no deadman_mux/state")
         self.foreign_presses("/joy", state, cmd)
 
-        def names_foreigner():
+        def names_foreigner():  # any report naming it after more than 10 rejections (the first may come sooner)
             for _, d in self.diag.since(0):
                 for st in d.status:
                     vals = {kv.key: kv.value for kv in st.values}
-                    if "deadman mux" in st.name and vals.get("last foreign joy publisher") == rospy.get_name():
-                        return int(vals.get("joy rejected (foreign publishers)", "0")) > 10
+                    if ("deadman mux" in st.name and vals.get("last foreign joy publisher") == rospy.get_name() and
+                            int(vals.get("joy rejected (foreign publishers)", "0")) > 10):
+                        return True
             return False
         def last_mux_diag():
             for _, d in reversed(self.diag.since(0)):
