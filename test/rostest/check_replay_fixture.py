@@ -44,6 +44,9 @@ class ReplayFixtureTest(unittest.TestCase):
             time.sleep(0.3)
             self.assertEqual(len(got), i + 1, "one message per step")
         self.assertTrue(pause(False).success)
+        # While playing (the rest of the 0.2 s fixture takes ~3 s at the launch file's ~rate 0.05), step is refused.
+        # (After the end the node exits, as rosbag play does, so this is asked now.)
+        self.assertFalse(step().success, "step needs pause")
         deadline = time.time() + 10
         while len(got) < 12 and time.time() < deadline:
             time.sleep(0.05)
@@ -61,7 +64,6 @@ class ReplayFixtureTest(unittest.TestCase):
         self.assertTrue(bytes(img.data).startswith(b"\xff\xd8"), "original JPEG bytes")
         self.assertTrue(clocks and clocks == sorted(clocks), "/clock runs forward")
         self.assertGreaterEqual(max(clocks), max(stamps))
-        self.assertFalse(step().success, "step needs pause")
 
 
 if __name__ == "__main__":
