@@ -42,15 +42,17 @@ int64_t processCpuNs() {
 
 }  // namespace
 
-struct SimCameraParams {
+/// The node's parameters (config/sim_camera.yaml) and the street view they describe.
+struct SimCameraParams : SimCameraNodeOptions {
+  explicit SimCameraParams(const SimCameraNodeOptions& o) : SimCameraNodeOptions(o) {
+    view.seed = static_cast<uint64_t>(std::max(0, o.seed));
+    view.street_length = o.street_length;
+    view.width = o.width;
+    view.height = o.height;
+    view.render_scale = o.render_scale;
+    view.jpeg_quality = o.jpeg_quality;
+  }
   synth::ViewOptions view;
-  double rate = 10.0;
-  std::string world_frame = "odom", camera_frame = "camera_optical";
-  std::string host = "127.0.0.1", key_file, client_id = "sim_camera";
-  int port = 5600;
-  double clock_offset = 1000.0, jitter_ms = 0.0;
-  bool intrinsics = true;
-  double pose_timeout = 1.0;
 };
 
 class SimCameraNode {
@@ -208,24 +210,7 @@ int main(int argc, char** argv) {
   uni_nav::ParamReader params(pnh);
   params.allow("diagnostic_period");
   auto problems = params.readAndValidate(o);
-  uni_nav::SimCameraParams p;
-  p.view.seed = static_cast<uint64_t>(std::max(0, o.seed));
-  p.view.street_length = o.street_length;
-  p.view.width = o.width;
-  p.view.height = o.height;
-  p.view.render_scale = o.render_scale;
-  p.view.jpeg_quality = o.jpeg_quality;
-  p.rate = o.rate;
-  p.world_frame = o.world_frame;
-  p.camera_frame = o.camera_frame;
-  p.host = o.host;
-  p.port = o.port;
-  p.key_file = o.key_file;
-  p.client_id = o.client_id;
-  p.clock_offset = o.clock_offset;
-  p.jitter_ms = o.jitter_ms;
-  p.intrinsics = o.intrinsics;
-  p.pose_timeout = o.pose_timeout;
+  const uni_nav::SimCameraParams p(o);
   const auto vs = p.view.validate();
   if (!vs) problems.push_back("~width / ~height / ~render_scale / ~jpeg_quality / ~street_length: " + vs.message);
   std::vector<uint8_t> key;
