@@ -40,6 +40,9 @@ struct PolicyModel::Impl {
   torch::jit::Module module;
   c10::Device device{c10::kCPU};
   int workers = 1;
+  /// NoMaD's precomputed conditioning: on, and the conditioning vector + its [T, F] FiLM rows last computed.
+  bool film = false;
+  at::Tensor film_cond, film_rows;
 
   /// Runs the jobs, up to `workers` at a time: the last on the calling thread, the others on threads that use the
   /// process's intra-op thread count and inference mode. Exceptions are rethrown here.
@@ -128,6 +131,7 @@ bool parseOptimize(const std::string& text, Optimize* out) {
   if (text == "auto") *out = Optimize::kAuto;
   else if (text == "on") *out = Optimize::kOn;
   else if (text == "off") *out = Optimize::kOff;
+  else if (text == "freeze") *out = Optimize::kFreeze;
   else return false;
   return true;
 }
@@ -245,13 +249,19 @@ std::unique_ptr<PolicyModel> PolicyModel::load(const std::string& path, const Lo
     if (!impl->module.find_method(m))
       throw error(path, std::string("a ") + toString(info.type) + " policy needs the entry point '" + m +
                             "', which the file lacks (exported by an older or foreign tool?)");
+  if (info.type == ModelType::kNomad && options.precompute_conditioning &&
+      impl->module.find_method("diffusion_film") && impl->module.find_method("predict_noise_film")) {
+    impl->film = true;
+    needed.push_back("diffusion_film");  // kept through freezing
+    needed.push_back("predict_noise_film");
+  }
   impl->module.eval();
-  const bool optimize = options.optimize == Optimize::kOn ||
-                        (options.optimize == Optimize::kAuto && info.type != ModelType::kNomad);
-  if (optimize) {
+  Optimize mode = options.optimize;
+  if (mode == Optimize::kAuto) mode = info.type == ModelType::kNomad ? Optimize::kFreeze : Optimize::kOn;
+  if (mode != Optimize::kOff) {
     try {
       torch::jit::Module frozen = torch::jit::freeze(impl->module, needed);
-      impl->module = torch::jit::optimize_for_inference(frozen, needed);
+      impl->module = mode == Optimize::kOn ? torch::jit::optimize_for_inference(frozen, needed) : frozen;
     } catch (const std::exception& e) {
       std::string what = e.what();
       throw error(path, "freezing / optimising the module failed (optimize off skips it): " +
@@ -445,6 +455,24 @@ std::vector<float> PolicyModel::predictNoise(const std::vector<float>& samples, 
   const size_t per = static_cast<size_t>(info_.len_traj_pred) * 2;
   if (batch <= 0 || samples.size() != per * batch) throw ModelError("predictNoise: samples must be batch x L x 2");
   if (!cond.valid()) throw ModelError("predictNoise: invalid conditioning");
+  const int steps = info_.diffusion.num_train_timesteps;
+  if (timestep < 0 || timestep >= steps)
+    throw ModelError("predictNoise: timestep " + std::to_string(timestep) + " outside [0, " + std::to_string(steps) +
+                     ")");
+  at::Tensor film;
+  if (impl_->film) {
+    c10::InferenceMode guard;
+    const at::Tensor& row = cond.data()->row;
+    if (!impl_->film_cond.defined() || !at::equal(impl_->film_cond, row)) {
+      at::Tensor ts = at::arange(steps, at::TensorOptions().dtype(at::kLong).device(impl_->device));
+      at::Tensor rows = impl_->module.get_method("diffusion_film")({ts, row.unsqueeze(0)}).toTensor();
+      if (rows.dim() != 2 || rows.size(0) != steps)
+        throw ModelError("diffusion_film returned " + c10::str(rows.sizes()));
+      impl_->film_rows = rows;
+      impl_->film_cond = row;
+    }
+    film = impl_->film_rows[timestep];
+  }
   const size_t w = std::min<size_t>(static_cast<size_t>(impl_->workers), static_cast<size_t>(batch));
   std::vector<at::Tensor> parts(w);
   std::vector<std::function<void()>> jobs;
@@ -455,6 +483,10 @@ std::vector<float> PolicyModel::predictNoise(const std::vector<float>& samples, 
       at::Tensor x = at::from_blob(const_cast<float*>(samples.data()) + begin * per, {m, info_.len_traj_pred, 2},
                                    at::kFloat)
                          .to(impl_->device);
+      if (film.defined()) {
+        parts[k] = impl_->module.get_method("predict_noise_film")({x, film}).toTensor();
+        return;
+      }
       at::Tensor t = at::full({m}, timestep, at::TensorOptions().dtype(at::kLong).device(impl_->device));
       at::Tensor c = cond.data()->row.unsqueeze(0).expand({m, -1});
       parts[k] = impl_->module.get_method("predict_noise")({x, t, c}).toTensor();
@@ -465,6 +497,8 @@ std::vector<float> PolicyModel::predictNoise(const std::vector<float>& samples, 
   if (y.numel() != static_cast<int64_t>(samples.size())) throw ModelError("predict_noise returned " + c10::str(y.sizes()));
   return std::vector<float>(y.data_ptr<float>(), y.data_ptr<float>() + y.numel());
 }
+
+bool PolicyModel::precomputesConditioning() const { return impl_->film; }
 
 }  // namespace policy
 }  // namespace uni_nav

@@ -22,7 +22,7 @@ std::vector<std::string> PolicyNodeOptions::validate() const {
   if (batch_workers < 1 || batch_workers > 64) p.push_back("~batch_workers must be in [1, 64]");
   policy::Optimize optimize_mode;
   if (!policy::parseOptimize(optimize, &optimize_mode))
-    p.push_back("~optimize must be \"auto\", \"on\" or \"off\" (got \"" + optimize + "\")");
+    p.push_back("~optimize must be \"auto\", \"on\", \"off\" or \"freeze\" (got \"" + optimize + "\")");
   policy::ContextMode cm;
   if (!policy::parseContextMode(context_mode, &cm))
     p.push_back("~context_mode must be \"timestamp\" or \"camera_rate\" (got \"" + context_mode + "\")");

@@ -23,7 +23,8 @@ using uni_nav::percentile;
 
 const char* kUsage =
     R"(usage: uni_policy_bench --model FILE.pt [--case single|topomap] [--steps N] [--warmup N] [--threads T] [--workers W]
-                        [--width W --height H] [--nodes N] [--seed S] [--optimize auto|on|off] [--json]
+                        [--width W --height H] [--nodes N] [--seed S] [--optimize auto|on|off|freeze]
+                        [--film on|off] [--json]
 
 Per-step latency of the C++ policy path: camera frames arrive 0.25 s apart (capture time), each step preprocesses
 the newest frame (PIL-compatible bicubic), encodes it once (encoding cache), encodes the goal(s) against it and
@@ -38,7 +39,10 @@ decodes (GNM/ViNT) or runs the 10-step DDPM with 8 samples (NoMaD).
   --width/--height camera frame size (default 160x120, the reference deployment's camera)
   --nodes N        topological map size (default 9: localisation is held at node 4 before every step, so
                    every step scores the same 9-node window, as scripts/bench_policy_reference.py does)
-  --optimize M     auto|on|off: freeze + torch.jit.optimize_for_inference at load (default auto: GNM, ViNT)
+  --optimize M     on: freeze + torch.jit.optimize_for_inference at load; freeze: freeze only; off: neither;
+                   auto (default): on for GNM and ViNT, freeze for NoMaD
+  --film on|off    NoMaD: the U-Net conditioning precomputed once per step for all timesteps (default on) or
+                   predict_noise at every denoising step (the exported graph as the reference runs it)
   --json           print one JSON line {"median_ms":..,"p90_ms":..,...} as the last line
 Exit status: 0 ok, 2 the model cannot be loaded, 64 usage.
 )";
@@ -59,12 +63,13 @@ int main(int argc, char** argv) {
   std::string model_file, which = "single";
   int steps = 40, warmup = 5, threads = 2, workers = 2, width = 160, height = 120, nodes = 9, seed = 1;
   bool json = false;
-  std::string optimize = "auto";
+  std::string optimize = "auto", film = "on";
   namespace cli = uni_nav::cli;
   cli::Args args("uni_policy_bench", kUsage);
   args.option("--model", &model_file).option("--case", &which).option("--steps", &steps).option("--warmup", &warmup);
   args.option("--threads", &threads).option("--workers", &workers).option("--width", &width);
   args.option("--height", &height).option("--nodes", &nodes).option("--seed", &seed).option("--optimize", &optimize);
+  args.option("--film", &film);
   args.flag("--json", &json);
   if (auto rc = args.parse(argc, argv)) return *rc;
   if (model_file.empty()) return args.usage("--model is required");
@@ -72,12 +77,16 @@ int main(int argc, char** argv) {
   if (steps <= 0 || warmup < 0 || width <= 0 || height <= 0 || nodes < 2)
     return args.usage("--steps, --width, --height must be > 0, --warmup >= 0, --nodes >= 2");
   using namespace uni_nav::policy;
+  Optimize optimize_mode;
+  if (!parseOptimize(optimize, &optimize_mode)) return args.usage("--optimize must be auto, on, off or freeze");
+  if (film != "on" && film != "off") return args.usage("--film must be on or off");
   std::unique_ptr<Policy> policy;
   try {
     LoadOptions lo;
     lo.intra_op_threads = std::max(1, threads / std::max(1, workers));
     lo.batch_workers = std::max(1, workers);
-    if (!parseOptimize(optimize, &lo.optimize)) throw std::invalid_argument("--optimize auto|on|off");
+    lo.optimize = optimize_mode;
+    lo.precompute_conditioning = film == "on";
     PolicyOptions po;
     po.stale_timeout = 1e9;  // frames are fed synthetically
     policy = std::make_unique<Policy>(PolicyModel::load(model_file, lo), po);

@@ -123,10 +123,16 @@ TEST(PolicyModel, OptimizedGnmAndVintMatchReference) {
   checkGoalConditioned("vint", true);
 }
 
-TEST(PolicyModel, NomadMatchesReferenceWithFixedNoise) {
+// NoMaD against the reference for a load configuration: `film` = the U-Net conditioning precomputed per conditioning
+// vector (diffusion_film + predict_noise_film) or predict_noise at every step, `optimize` as LoadOptions.
+void checkNomad(Optimize optimize, bool film) {
   const nlohmann::json j = manifest("nomad");
   ASSERT_FALSE(j.is_null());
-  auto model = loadModel(j);
+  LoadOptions o;
+  o.optimize = optimize;
+  o.precompute_conditioning = film;
+  auto model = PolicyModel::load(vectorsDir() + "/" + j["model_file"].get<std::string>(), o);
+  ASSERT_EQ(model->precomputesConditioning(), film) << "the exported file lacks diffusion_film / predict_noise_film";
   const ModelInfo& info = model->info();
   DdpmOptions d;
   const DdpmScheduler scheduler(d);
@@ -177,6 +183,16 @@ TEST(PolicyModel, NomadMatchesReferenceWithFixedNoise) {
     for (size_t i = 0; i < wp.size(); ++i) m = std::max(m, std::abs(wp[i] - expected[i]));
     EXPECT_LT(m, 4 * kTol);  // a cumulative sum of 8 deltas, each scaled by up to 4.5
   }
+}
+
+TEST(PolicyModel, NomadMatchesReferenceWithFixedNoise) { checkNomad(Optimize::kOff, false); }
+// The sampling loop's fast path (on by default) and freezing (NoMaD's auto) keep the reference's numerics; the FiLM
+// rows are computed once per conditioning vector, so the cases' different vectors also check that they are not
+// reused across vectors.
+TEST(PolicyModel, NomadPrecomputedConditioningMatchesReference) { checkNomad(Optimize::kOff, true); }
+TEST(PolicyModel, FrozenAndOptimizedNomadMatchReference) {
+  checkNomad(Optimize::kFreeze, true);
+  checkNomad(Optimize::kOn, true);
 }
 
 TEST(PolicyModel, RejectsBadFiles) {

@@ -57,8 +57,8 @@ struct ModelInfo {
   size_t imageFloats() const { return static_cast<size_t>(3) * image_width * image_height; }
 };
 
-enum class Optimize { kAuto, kOn, kOff };
-/// Parses "auto" / "on" / "off"; false on anything else.
+enum class Optimize { kAuto, kOn, kOff, kFreeze };
+/// Parses "auto" / "on" / "off" / "freeze"; false on anything else.
 bool parseOptimize(const std::string& text, Optimize* out);
 
 struct LoadOptions {
@@ -76,6 +76,11 @@ struct LoadOptions {
   /// layouts); results stay within 1e-4 of the exported graph. kAuto: for the BatchNorm models (GNM, ViNT: 2x and
   /// 1.6x faster on the test machine's window cases), not for NoMaD (GroupNorm, nothing to fold: slower there).
   Optimize optimize = Optimize::kAuto;
+  /// NoMaD: when the file has the entry points `diffusion_film` + `predict_noise_film` (export_policy.py writes them),
+  /// compute the U-Net's conditioning (timestep embedding + every block's FiLM term) once per conditioning vector for
+  /// all timesteps, and run only the convolutions at each denoising step. Same values as `predict_noise` (within
+  /// float rounding); false, or a file without them, uses `predict_noise` at every step.
+  bool precompute_conditioning = true;
 };
 
 /// One encoder output row (E floats), kept on the model's device.
@@ -137,7 +142,11 @@ class PolicyModel {
   /// NoMaD distance head, one per conditioning vector.
   std::vector<float> distance(const std::vector<Encoding>& cond);
   /// NoMaD noise prediction for `batch` samples of L x 2 floats (row-major) at one timestep, all with `cond`.
+  /// With the precomputed conditioning (LoadOptions::precompute_conditioning), the first call for a conditioning
+  /// vector computes its FiLM terms for every training timestep; later calls with an equal vector reuse them.
   std::vector<float> predictNoise(const std::vector<float>& samples, int batch, int timestep, const Encoding& cond);
+  /// Whether predictNoise runs on the precomputed conditioning (see LoadOptions::precompute_conditioning).
+  bool precomputesConditioning() const;
 
   struct Impl;
 

@@ -19,7 +19,7 @@ struct PolicyNodeOptions {
   std::string device = "cpu";
   int intra_op_threads = 1;       ///< [1, 64]
   int batch_workers = 2;          ///< [1, 64]
-  std::string optimize = "auto";  ///< auto | on | off
+  std::string optimize = "auto";  ///< auto | on | off | freeze
   std::string mode = "navigate";  ///< navigate | explore
   std::string goal_image;
   std::string topomap_dir;
