@@ -72,9 +72,10 @@ struct LoadOptions {
   /// leave it.
   int blas_threads = 1;
   int warmup_runs = 2;  ///< dummy passes through every entry point at load (also checks their shapes)
-  /// Freeze the module and apply torch.jit.optimize_for_inference (BatchNorm folded into the convolutions, oneDNN
-  /// layouts); results stay within 1e-4 of the exported graph. kAuto: for the BatchNorm models (GNM, ViNT: 2x and
-  /// 1.6x faster on the test machine's window cases), not for NoMaD (GroupNorm, nothing to fold: slower there).
+  /// kOn: freeze the module and apply torch.jit.optimize_for_inference (BatchNorm folded into the convolutions,
+  /// oneDNN layouts); kFreeze: freeze only (BatchNorm folded, constants inlined); results stay within 1e-4 of the
+  /// exported graph. kAuto: kOn for GNM and ViNT (2x and 1.6x faster on the test machine's window cases), kFreeze
+  /// for NoMaD (its EfficientNet encoders fold; the oneDNN layouts slowed its U-Net's small 1-D convolutions).
   Optimize optimize = Optimize::kAuto;
   /// NoMaD: when the file has the entry points `diffusion_film` + `predict_noise_film` (export_policy.py writes them),
   /// compute the U-Net's conditioning (timestep embedding + every block's FiLM term) once per conditioning vector for
