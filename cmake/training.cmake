@@ -3,8 +3,9 @@
 #   uni_nav_eval         ROS-free, torch-free: the model-ready folder reader (traj_data.pkl through a restricted pickle
 #                        reader), evaluation windows, ADE / FDE / ADE_shape / FDE_shape / heading, bootstrap intervals,
 #                        paired comparisons, tables (Markdown, CSV, JSON) and plots (OpenCV)
-#   uni_nav_eval_runner  predictions on evaluation windows through uni_nav::policy::Policy
-#   uni_eval_policy      the tool
+#   uni_nav_eval_runner  predictions on evaluation windows through uni_nav::policy::Policy, and the whole evaluation
+#                        (evaluation.h: options, inputs incl. recordings through uni_export, outputs)
+#   uni_eval_policy      the tool (arguments only)
 #   train_policy.py      fine-tuning / training (python3-torch, numpy, Pillow), its logic in scripts/uni_training/
 # Expects OpenCV, yaml-cpp, nlohmann_json and catkin found by the includer.
 get_filename_component(UNI_NAV_TRAINING_ROOT "${CMAKE_CURRENT_LIST_DIR}/.." ABSOLUTE)
@@ -19,12 +20,13 @@ target_include_directories(uni_nav_eval SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(uni_nav_eval PUBLIC ${OpenCV_LIBS} PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 set_target_properties(uni_nav_eval PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(uni_nav_eval_runner ${UNI_NAV_TRAINING_ROOT}/src/eval/policy_runner.cpp)
-target_link_libraries(uni_nav_eval_runner PUBLIC uni_nav_eval uni_nav_policy)
+add_library(uni_nav_eval_runner ${UNI_NAV_TRAINING_ROOT}/src/eval/policy_runner.cpp
+            ${UNI_NAV_TRAINING_ROOT}/src/eval/evaluation.cpp)
+target_link_libraries(uni_nav_eval_runner PUBLIC uni_nav_eval uni_nav_policy PRIVATE nlohmann_json::nlohmann_json)
 set_target_properties(uni_nav_eval_runner PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(uni_eval_policy ${UNI_NAV_TRAINING_ROOT}/src/tools/uni_eval_policy.cpp)
-target_link_libraries(uni_eval_policy uni_nav_eval_runner nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+target_link_libraries(uni_eval_policy uni_nav_eval_runner uni_nav_core)
 install(TARGETS uni_eval_policy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(TARGETS uni_nav_eval uni_nav_eval_runner
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
