@@ -62,4 +62,11 @@ if(CATKIN_ENABLE_TESTING)
            ${UNI_NAV_TRAINING_ROOT}/test/training/check_uni_eval_policy.py $<TARGET_FILE:uni_eval_policy>
            ${UNI_NAV_MODELS_DIR} ${CMAKE_BINARY_DIR}/uni_eval_policy_test)
   set_tests_properties(uni_eval_policy PROPERTIES PROCESSORS 2 TIMEOUT 600)
+  # uni_eval_policy --recording: two uni_synth recordings through uni_recover (vio), evaluated from the folder
+  # uni_export writes and from the recordings themselves: identical windows, predictions, tables, plots, metrics.
+  # About 30 s.
+  add_test(NAME uni_eval_policy_recordings COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
+           ${UNI_NAV_TRAINING_ROOT}/test/training/check_eval_recordings.py $<TARGET_FILE:uni_eval_policy>
+           $<TARGET_FILE_DIR:uni_eval_policy> ${UNI_NAV_MODELS_DIR} ${CMAKE_BINARY_DIR}/uni_eval_policy_recordings_test)
+  set_tests_properties(uni_eval_policy_recordings PROPERTIES PROCESSORS 2 TIMEOUT 600)
 endif()

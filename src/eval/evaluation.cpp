@@ -500,7 +500,15 @@ EvalStatus writeOutputs(const EvaluationOptions& a, const Evaluation& ev, const 
   opts["heading_min_m"] = a.heading_min;
   opts["nonnegative_scale"] = !a.allow_negative;
   opts["stationary_path_m"] = a.windowOptions(ev.context_steps).stationary_path_m;
-  EvalStatus s = writeText(dir / "metrics.json", reportJson(data, models, ev.comparisons, opts.dump()));
+  // The exported recordings end up as OUT/export (--keep-export) or nowhere: metrics.json says so, not the scratch path.
+  std::vector<EvaluatedDataset> shown = data;
+  if (!a.recordings.empty() && !shown.empty()) {
+    DatasetSplit& r = shown.back().split;
+    const fs::path kept = fs::path(a.out) / "export";
+    r.folder = a.recordings.keep_export ? (kept / r.name).string() : "";
+    r.split_file = a.recordings.keep_export ? (kept / "data_splits" / r.name / "test" / "traj_names.txt").string() : "";
+  }
+  EvalStatus s = writeText(dir / "metrics.json", reportJson(shown, models, ev.comparisons, opts.dump()));
   if (!s.ok()) return s;
   {
     std::ofstream w(dir / "windows.csv"), p(dir / "predictions.csv");
