@@ -45,6 +45,10 @@ if(CATKIN_ENABLE_TESTING)
     catkin_add_gtest(${t}_test ${UNI_NAV_TRAINING_ROOT}/test/unit/${t}_test.cpp)
     target_link_libraries(${t}_test uni_nav_eval gtest_main)
   endforeach()
+  # The evaluation library of uni_eval_policy: options, the recordings' export command, baselines on known poses,
+  # outputs, refusals (no model: torch is linked but not run).
+  catkin_add_gtest(eval_evaluation_test ${UNI_NAV_TRAINING_ROOT}/test/unit/eval_evaluation_test.cpp)
+  target_link_libraries(eval_evaluation_test uni_nav_eval_runner nlohmann_json::nlohmann_json gtest_main)
   set_tests_properties(_ctest_uni_nav_gtest_eval_dataset_test PROPERTIES
                        ENVIRONMENT "UNI_NAV_SOURCE_DIR=${UNI_NAV_TRAINING_ROOT}")
   # The sampler and the objectives against the reference formulas (numpy, fixed batches; no training).
