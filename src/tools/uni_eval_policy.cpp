@@ -69,8 +69,8 @@ options:
 Windows are frames with enough history for the largest context (and the baseline) and H future poses; every model
 sees the same windows and goals. Errors are averaged within each trajectory, then equally across trajectories;
 near-stationary windows: 2-D path over the H true steps < 0.25 m. docs/training.md has the definitions.
-Exit status: 0 done, 1 failure (a model produced no prediction, cannot write), 2 bad input (dataset, model file),
-64 usage.
+Exit status: 0 done, 1 failure (a model produced no prediction, cannot write, uni_export cannot run or failed),
+2 bad input (dataset, model file, a recording uni_export refuses), 64 usage.
 )";
 
 }  // namespace
