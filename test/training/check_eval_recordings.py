@@ -18,16 +18,12 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import folders as F  # noqa: E402
+
 tool, bin_dir, models_dir, work = (os.path.abspath(a) for a in sys.argv[1:5])
 gnm = os.path.join(models_dir, "gnm_random.pt")
-failures = []
-
-
-def check(cond, what):
-    if not cond:
-        failures.append(what)
-        print("FAIL:", what)
-    return cond
+check = F.Checks()
 
 
 def run(cmd, expect=0):
@@ -126,9 +122,9 @@ check(not os.path.exists("other_option/export") and not os.path.exists("ground_t
 # Both inputs together: one block each in the cross-dataset table.
 run([tool, "--data", "exp/syn", "--recording", "walkA.mcap", "--recordings-name", "walk_a", "--out", "both",
      "--baselines", "still", "--plots", "0", "--bootstrap", "50", "--quiet"])
-if check(os.path.exists("both/metrics.json"), "folder + recordings"):
-    check([d["name"] for d in json.load(open("both/metrics.json"))["datasets"]] == ["syn", "walk_a"],
-          "folder + recordings: two datasets")
+check(os.path.exists("both/metrics.json") and
+      [d["name"] for d in json.load(open("both/metrics.json"))["datasets"]] == ["syn", "walk_a"],
+      "folder + recordings: two datasets")
 
 # Bad input and usage; nothing left behind.
 os.makedirs("norec")
@@ -148,5 +144,4 @@ for args, code, text in cases:
 h = run([tool, "--help"])
 check("--recording" in h.stdout and "held out" in h.stdout, "--help describes --recording and its split")
 
-print("%d failure(s)" % len(failures) if failures else "all checks passed")
-sys.exit(1 if failures else 0)
+sys.exit(check.finish())
