@@ -3,8 +3,9 @@
 #   uni_nav_eval         ROS-free, torch-free: the model-ready folder reader (traj_data.pkl through a restricted pickle
 #                        reader), evaluation windows, ADE / FDE / ADE_shape / FDE_shape / heading, bootstrap intervals,
 #                        paired comparisons, tables (Markdown, CSV, JSON) and plots (OpenCV)
-#   uni_nav_eval_runner  predictions on evaluation windows through uni_nav::policy::Policy
-#   uni_eval_policy      the tool
+#   uni_nav_eval_runner  predictions on evaluation windows through uni_nav::policy::Policy, and the whole evaluation
+#                        (evaluation.h: options, inputs incl. recordings through uni_export, outputs)
+#   uni_eval_policy      the tool (arguments only)
 #   train_policy.py      fine-tuning / training (python3-torch, numpy, Pillow), its logic in scripts/uni_training/
 # Expects OpenCV, yaml-cpp, nlohmann_json and catkin found by the includer.
 get_filename_component(UNI_NAV_TRAINING_ROOT "${CMAKE_CURRENT_LIST_DIR}/.." ABSOLUTE)
@@ -19,12 +20,13 @@ target_include_directories(uni_nav_eval SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(uni_nav_eval PUBLIC ${OpenCV_LIBS} PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 set_target_properties(uni_nav_eval PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(uni_nav_eval_runner ${UNI_NAV_TRAINING_ROOT}/src/eval/policy_runner.cpp)
-target_link_libraries(uni_nav_eval_runner PUBLIC uni_nav_eval uni_nav_policy)
+add_library(uni_nav_eval_runner ${UNI_NAV_TRAINING_ROOT}/src/eval/policy_runner.cpp
+            ${UNI_NAV_TRAINING_ROOT}/src/eval/evaluation.cpp)
+target_link_libraries(uni_nav_eval_runner PUBLIC uni_nav_eval uni_nav_policy PRIVATE nlohmann_json::nlohmann_json)
 set_target_properties(uni_nav_eval_runner PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(uni_eval_policy ${UNI_NAV_TRAINING_ROOT}/src/tools/uni_eval_policy.cpp)
-target_link_libraries(uni_eval_policy uni_nav_eval_runner nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+target_link_libraries(uni_eval_policy uni_nav_eval_runner uni_nav_core)
 install(TARGETS uni_eval_policy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(TARGETS uni_nav_eval uni_nav_eval_runner
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -43,6 +45,10 @@ if(CATKIN_ENABLE_TESTING)
     catkin_add_gtest(${t}_test ${UNI_NAV_TRAINING_ROOT}/test/unit/${t}_test.cpp)
     target_link_libraries(${t}_test uni_nav_eval gtest_main)
   endforeach()
+  # The evaluation library of uni_eval_policy: options, the recordings' export command, baselines on known poses,
+  # outputs, refusals (no model: torch is linked but not run).
+  catkin_add_gtest(eval_evaluation_test ${UNI_NAV_TRAINING_ROOT}/test/unit/eval_evaluation_test.cpp)
+  target_link_libraries(eval_evaluation_test uni_nav_eval_runner nlohmann_json::nlohmann_json gtest_main)
   set_tests_properties(_ctest_uni_nav_gtest_eval_dataset_test PROPERTIES
                        ENVIRONMENT "UNI_NAV_SOURCE_DIR=${UNI_NAV_TRAINING_ROOT}")
   # The sampler and the objectives against the reference formulas (numpy, fixed batches; no training).
@@ -60,4 +66,11 @@ if(CATKIN_ENABLE_TESTING)
            ${UNI_NAV_TRAINING_ROOT}/test/training/check_uni_eval_policy.py $<TARGET_FILE:uni_eval_policy>
            ${UNI_NAV_MODELS_DIR} ${CMAKE_BINARY_DIR}/uni_eval_policy_test)
   set_tests_properties(uni_eval_policy PROPERTIES PROCESSORS 2 TIMEOUT 600)
+  # uni_eval_policy --recording: two uni_synth recordings through uni_recover (vio), evaluated from the folder
+  # uni_export writes and from the recordings themselves: identical windows, predictions, tables, plots, metrics.
+  # About 30 s.
+  add_test(NAME uni_eval_policy_recordings COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3
+           ${UNI_NAV_TRAINING_ROOT}/test/training/check_eval_recordings.py $<TARGET_FILE:uni_eval_policy>
+           $<TARGET_FILE_DIR:uni_eval_policy> ${UNI_NAV_MODELS_DIR} ${CMAKE_BINARY_DIR}/uni_eval_policy_recordings_test)
+  set_tests_properties(uni_eval_policy_recordings PROPERTIES PROCESSORS 2 TIMEOUT 600)
 endif()
