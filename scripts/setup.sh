@@ -39,6 +39,7 @@ PACKAGES=(
   opencv-data                # uni_anonymize's fallback detectors (Haar cascades in /usr/share/opencv4)
   python3-yaml               # uni_corpus' manifests (also pulled in by rospy)
   libopencv-contrib-dev      # cv::rgbd odometry (trajectory recovery's rgbd backend)
+  qrencode                   # phone_receiver prints a QR code of the phone page's URL (~web_port)
 )
 # rviz (wheelchair.launch / demo.launch / inspect_recording.launch rviz:=true) pulls in Qt and OGRE: on request only.
 if [ "$with_rviz" = 1 ]; then PACKAGES+=(rviz); fi
@@ -51,6 +52,7 @@ if [ "$build_tests" = 1 ]; then
   PACKAGES+=(liburdfdom-tools)  # check_urdf, for the robot model test
   PACKAGES+=(python3-skimage)  # a real photograph with a face (skimage/data/astronaut.png) for the anonymizer tests
   PACKAGES+=(slurm-wlm munge)  # uni_corpus_slurm: a real single-node Slurm (slurmctld, slurmd, munged) on localhost
+  PACKAGES+=(chromium python3-websocket)  # phone web page test: headless Chromium (fake camera), read via DevTools
 fi
 
 missing=()

@@ -1,5 +1,7 @@
 #include "uni_nav/phone/server.h"
 
+#include "uni_nav/phone/tls.h"
+
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netdb.h>
@@ -112,13 +114,15 @@ void setSocketOptions(int fd) {
 struct Connection {
   enum class State { kHandshake, kSource, kClosing, kDead };
 
-  Connection(uint64_t id_, int fd_, std::string peer_, std::string address_, const ServerOptions& o)
+  Connection(uint64_t id_, int fd_, std::string peer_, std::string address_, const ServerOptions& o,
+             std::unique_ptr<StreamFilter> filter_)
       : id(id_),
         fd(fd_),
         peer(std::move(peer_)),
         address(std::move(address_)),
         session(o.key, o.server_id, o.max_payload, static_cast<uint32_t>(o.ping_interval_ns / 1'000'000)),
-        parser(kHandshakeMaxPayload) {}
+        parser(kHandshakeMaxPayload),
+        filter(std::move(filter_)) {}
 
   uint64_t id;
   int fd;
@@ -127,6 +131,7 @@ struct Connection {
   State state = State::kHandshake;
   ServerSession session;
   Parser parser;
+  std::unique_ptr<StreamFilter> filter;  // web listener: TLS + HTTP + WebSocket between the socket and the parser
   std::vector<uint8_t> out;
   size_t out_pos = 0;
   bool write_shut = false;
@@ -141,7 +146,7 @@ struct Connection {
   size_t pendingOut() const { return out.size() - out_pos; }
   bool alive() const { return state == State::kHandshake || state == State::kSource; }
   std::string name() const {
-    std::string n = peer;
+    std::string n = filter ? "web " + peer : peer;
     if (!session.clientId().empty()) n += " (" + sanitize(session.clientId()) + ")";
     return n;
   }
@@ -155,6 +160,8 @@ struct Server::Impl {
   ServerOptions o;
   int listen_fd = -1;
   uint16_t port = 0;
+  int web_fd = -1;
+  uint16_t web_port = 0;
   std::vector<std::unique_ptr<Connection>> conns;
   Connection* source = nullptr;
   uint64_t next_id = 1;
@@ -207,7 +214,10 @@ struct Server::Impl {
   }
 
   // Queues bytes and tries to send them. A peer that lets our output pile up is not reading: closed.
-  void queue(Connection* c, const std::vector<uint8_t>& bytes) {
+  void queue(Connection* c, const std::vector<uint8_t>& message) {
+    std::vector<uint8_t> wrapped;
+    if (c->filter) c->filter->send(message.data(), message.size(), &wrapped);
+    const std::vector<uint8_t>& bytes = c->filter ? wrapped : message;
     if (c->pendingOut() + bytes.size() > o.max_send_buffer) {
       updateStats([](ServerStats& s) { ++s.timeouts; });
       hardClose(c, "the peer does not read (" + std::to_string(c->pendingOut()) + " bytes unsent)", LogLevel::kWarn);
@@ -264,13 +274,85 @@ struct Server::Impl {
     Bye bye;
     bye.code = static_cast<uint16_t>(code);
     bye.reason = reason;
-    const std::vector<uint8_t> msg = encodeBye(bye);
+    const std::vector<uint8_t> msg = closingBytes(c, encodeBye(bye), reason);
     c->state = Connection::State::kClosing;
     c->closing_deadline_ns = now() + o.linger_ns;
     if (c->pendingOut() + msg.size() <= o.max_send_buffer + 512) {
       c->out.insert(c->out.end(), msg.begin(), msg.end());
     }
     flush(c);
+  }
+
+  // A BYE as it goes on the wire: bare on TCP; on the web listener in a WebSocket message, then the close frame
+  // and TLS close_notify.
+  static std::vector<uint8_t> closingBytes(Connection* c, std::vector<uint8_t> bye, const std::string& reason) {
+    if (!c->filter) return bye;
+    std::vector<uint8_t> wire;
+    c->filter->send(bye.data(), bye.size(), &wire);
+    c->filter->finish(reason, &wire);
+    return wire;
+  }
+
+  // The web peer ended cleanly (a close frame, close_notify) or a page request was answered: what the filter
+  // answered goes out, then the connection closes without a BYE.
+  void closeQuietly(Connection* c, const std::string& reason, std::vector<uint8_t>* wire) {
+    if (!sourceGone(c, reason, LogLevel::kInfo)) log(LogLevel::kDebug, c->name() + ": closing: " + reason);
+    c->filter->finish(reason, wire);
+    c->out.insert(c->out.end(), wire->begin(), wire->end());
+    c->state = Connection::State::kClosing;
+    c->closing_deadline_ns = now() + o.linger_ns;
+    flush(c);
+  }
+
+  // Bytes from the web listener: through the filter into the parser. Returns false when the connection closed.
+  bool feedWeb(Connection* c, const uint8_t* data, size_t size, int64_t t) {
+    std::vector<uint8_t> app, wire;
+    const Status fs = c->filter->receive(data, size, &app, &wire);
+    if (!app.empty() && c->alive()) {
+      Status s = c->parser.feed(app.data(), app.size(),
+                                [this, c, t](Message&& m) { return onMessage(c, std::move(m), t); });
+      if (!s && c->alive()) {
+        closeWithError(c, s);
+        return false;
+      }
+    }
+    if (!c->alive()) return false;
+    if (fs.code == StatusCode::kClosed) {
+      if (fs.message == "page served" || fs.message.rfind("not found", 0) == 0) {
+        updateStats([](ServerStats& st_) { ++st_.pages_served; });
+      }
+      const Status fin = c->parser.finish();
+      if (!fin) updateStats([&](ServerStats& st_) { ++st_.protocol_errors[fin.code]; });
+      closeQuietly(c, fin ? fs.message : fs.message + "; " + fin.describe(), &wire);
+      return false;
+    }
+    if (!fs) {
+      const bool oversized = c->filter->oversized();
+      updateStats([&](ServerStats& st_) {
+        ++st_.web_errors;
+        if (oversized) ++st_.websocket_oversized;
+      });
+      c->out.insert(c->out.end(), wire.begin(), wire.end());  // e.g. an HTTP error answer
+      closeWithBye(c, byeCodeFor(fs.code), fs.describe(), LogLevel::kWarn);
+      return false;
+    }
+    if (!wire.empty()) {
+      // Handshake records, the 101 answer with the held HELLO, pongs: small, but a peer that pings without
+      // reading must not grow them without bound.
+      if (c->pendingOut() + wire.size() > o.max_send_buffer + o.web.page.size() + 4096) {
+        updateStats([](ServerStats& st_) { ++st_.timeouts; });
+        hardClose(c, "the peer does not read (" + std::to_string(c->pendingOut()) + " bytes unsent)",
+                  LogLevel::kWarn);
+        return false;
+      }
+      if (c->out_pos > 0 && c->out_pos == c->out.size()) {
+        c->out.clear();
+        c->out_pos = 0;
+      }
+      c->out.insert(c->out.end(), wire.begin(), wire.end());
+      flush(c);
+    }
+    return c->alive();
   }
 
   void closeWithError(Connection* c, const Status& s) {
@@ -400,6 +482,10 @@ struct Server::Impl {
         updateStats([n](ServerStats& s) { s.bytes_received += static_cast<uint64_t>(n); });
         budget -= std::min(budget, static_cast<size_t>(n));
         if (c->state == Connection::State::kClosing) continue;  // discarded until the peer closes
+        if (c->filter) {
+          feedWeb(c, read_buf.data(), static_cast<size_t>(n), t);
+          continue;
+        }
         Status s = c->parser.feed(read_buf.data(), static_cast<size_t>(n),
                                   [this, c, t](Message&& m) { return onMessage(c, std::move(m), t); });
         if (!s && c->alive()) closeWithError(c, s);
@@ -454,18 +540,21 @@ struct Server::Impl {
     return victim;
   }
 
-  void acceptAll() {
+  void acceptAll(int lfd, bool web) {
     for (int accepted = 0; accepted < kAcceptsPerPoll; ++accepted) {
       sockaddr_storage addr;
       socklen_t len = sizeof(addr);
-      const int fd = ::accept4(listen_fd, reinterpret_cast<sockaddr*>(&addr), &len, SOCK_NONBLOCK | SOCK_CLOEXEC);
+      const int fd = ::accept4(lfd, reinterpret_cast<sockaddr*>(&addr), &len, SOCK_NONBLOCK | SOCK_CLOEXEC);
       if (fd < 0) {
         if (errno == EINTR) continue;
         if (errno != EAGAIN && errno != EWOULDBLOCK) log(LogLevel::kWarn, "accept failed: " + errnoText(errno));
         return;
       }
       const std::string peer = peerName(addr), address = addressKey(addr);
-      updateStats([](ServerStats& s) { ++s.connections; });
+      updateStats([web](ServerStats& s) {
+        ++s.connections;
+        if (web) ++s.web_connections;
+      });
       size_t pending = 0;
       for (const auto& c : conns) pending += c->state == Connection::State::kHandshake ? 1 : 0;
       if (pending >= o.max_pending) {
@@ -478,15 +567,17 @@ struct Server::Impl {
         Bye bye;
         bye.code = static_cast<uint16_t>(ByeCode::kTimeout);
         bye.reason = "evicted: " + std::to_string(pending) + " unauthenticated connections, yours was the oldest";
-        const std::vector<uint8_t> msg = encodeBye(bye);
+        const std::vector<uint8_t> msg = closingBytes(victim, encodeBye(bye), bye.reason);
         if (victim->pendingOut() == 0) (void)::send(victim->fd, msg.data(), msg.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
         closeNow(victim);
       }
       setSocketOptions(fd);
-      auto c = std::make_unique<Connection>(next_id++, fd, peer, address, o);
+      std::unique_ptr<StreamFilter> filter;
+      if (web) filter = makeWebSocketFilter(o.web, o.web_tls ? o.web_tls->newSession() : nullptr);
+      auto c = std::make_unique<Connection>(next_id++, fd, peer, address, o, std::move(filter));
       c->accepted_ns = now();
       c->last_message_ns = c->accepted_ns;
-      log(LogLevel::kDebug, peer + ": connected");
+      log(LogLevel::kDebug, peer + (web ? ": connected (web)" : ": connected"));
       std::vector<uint8_t> hello;
       Status s = c->session.start(&hello);
       Connection* raw = c.get();
@@ -588,22 +679,23 @@ Server::~Server() { stop(); }
 
 uint16_t Server::port() const { return impl_->port; }
 
-Status Server::start() {
-  Impl& m = *impl_;
-  if (m.listen_fd >= 0) return Status(StatusCode::kInvalidArgument, "already started");
-  Status s = m.validateOptions();
-  if (!s) return s;
+uint16_t Server::webPort() const { return impl_->web_port; }
+
+namespace {
+
+// A non-blocking listening socket on a numeric address; *bound_port receives the port (the chosen one for 0).
+Status listenOn(const std::string& address, uint16_t port, int* fd_out, uint16_t* bound_port) {
   addrinfo hints;
   std::memset(&hints, 0, sizeof(hints));
   hints.ai_family = AF_UNSPEC;
   hints.ai_socktype = SOCK_STREAM;
   hints.ai_flags = AI_PASSIVE | AI_NUMERICHOST | AI_NUMERICSERV;
   addrinfo* res = nullptr;
-  const std::string port_text = std::to_string(m.o.port);
-  const int gai = getaddrinfo(m.o.bind_address.c_str(), port_text.c_str(), &hints, &res);
+  const std::string port_text = std::to_string(port);
+  const int gai = getaddrinfo(address.c_str(), port_text.c_str(), &hints, &res);
   if (gai != 0 || res == nullptr) {
     return Status(StatusCode::kInvalidArgument,
-                  "bind address '" + m.o.bind_address + "' is not a numeric IP address: " + gai_strerror(gai));
+                  "bind address '" + address + "' is not a numeric IP address: " + gai_strerror(gai));
   }
   const int fd = ::socket(res->ai_family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd < 0) {
@@ -620,18 +712,44 @@ Status Server::start() {
     const int e = errno;
     freeaddrinfo(res);
     ::close(fd);
-    return Status(StatusCode::kIoError,
-                  "cannot listen on " + m.o.bind_address + ":" + port_text + ": " + errnoText(e));
+    return Status(StatusCode::kIoError, "cannot listen on " + address + ":" + port_text + ": " + errnoText(e));
   }
   freeaddrinfo(res);
   sockaddr_storage bound;
   socklen_t len = sizeof(bound);
+  *bound_port = 0;
   if (getsockname(fd, reinterpret_cast<sockaddr*>(&bound), &len) == 0) {
-    if (bound.ss_family == AF_INET) m.port = ntohs(reinterpret_cast<sockaddr_in*>(&bound)->sin_port);
-    if (bound.ss_family == AF_INET6) m.port = ntohs(reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port);
+    if (bound.ss_family == AF_INET) *bound_port = ntohs(reinterpret_cast<sockaddr_in*>(&bound)->sin_port);
+    if (bound.ss_family == AF_INET6) *bound_port = ntohs(reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port);
   }
-  m.listen_fd = fd;
+  *fd_out = fd;
+  return Status::ok();
+}
+
+}  // namespace
+
+Status Server::start() {
+  Impl& m = *impl_;
+  if (m.listen_fd >= 0) return Status(StatusCode::kInvalidArgument, "already started");
+  Status s = m.validateOptions();
+  if (!s) return s;
+  s = listenOn(m.o.bind_address, m.o.port, &m.listen_fd, &m.port);
+  if (!s) return s;
   m.log(LogLevel::kInfo, "listening on " + m.o.bind_address + ":" + std::to_string(m.port));
+  if (m.o.web_port >= 0) {
+    if (m.o.web.max_frame == 0) m.o.web.max_frame = uint64_t{m.o.max_payload} + kHeaderSize + kTagSize;
+    const std::string address = m.o.web_bind_address.empty() ? m.o.bind_address : m.o.web_bind_address;
+    s = listenOn(address, static_cast<uint16_t>(m.o.web_port), &m.web_fd, &m.web_port);
+    if (!s) {
+      ::close(m.listen_fd);
+      m.listen_fd = -1;
+      m.port = 0;
+      return s;
+    }
+    m.log(LogLevel::kInfo, std::string("web page and WebSocket on ") + (m.o.web_tls ? "https://" : "http://") +
+                               address + ":" + std::to_string(m.web_port) + "/ (WebSocket " +
+                               m.o.web.websocket_path + ")");
+  }
   return Status::ok();
 }
 
@@ -646,6 +764,7 @@ Status Server::poll(int timeout_ms) {
   std::vector<Connection*> polled;
   fds.reserve(m.conns.size() + 1);
   fds.push_back(pollfd{m.listen_fd, POLLIN, 0});
+  fds.push_back(pollfd{m.web_fd, POLLIN, 0});  // a negative fd is ignored by poll(2)
   for (const auto& c : m.conns) {
     short events = POLLIN;
     if (c->pendingOut() > 0) events |= POLLOUT;
@@ -665,7 +784,7 @@ Status Server::poll(int timeout_ms) {
   }
   for (size_t i = 0; i < polled.size(); ++i) {
     Connection* c = polled[i];
-    const short re = fds[i + 1].revents;
+    const short re = fds[i + 2].revents;
     if (re == 0 || c->state == Connection::State::kDead) continue;
     if (re & (POLLIN | POLLHUP | POLLERR)) m.readFrom(c);
     if ((re & POLLOUT) && c->state != Connection::State::kDead) m.flush(c);
@@ -673,7 +792,10 @@ Status Server::poll(int timeout_ms) {
   }
   const short lre = fds[0].revents;
   if (lre & (POLLERR | POLLNVAL)) return Status(StatusCode::kIoError, "the listening socket failed");
-  if (lre & POLLIN) m.acceptAll();
+  if (lre & POLLIN) m.acceptAll(m.listen_fd, false);
+  const short wre = fds[1].revents;
+  if (wre & (POLLERR | POLLNVAL)) return Status(StatusCode::kIoError, "the web listening socket failed");
+  if (wre & POLLIN) m.acceptAll(m.web_fd, true);
   t = m.now();
   m.runTimers(t);
   m.reap();
@@ -697,6 +819,10 @@ void Server::stop() {
   if (m.listen_fd >= 0) {
     ::close(m.listen_fd);
     m.listen_fd = -1;
+  }
+  if (m.web_fd >= 0) {
+    ::close(m.web_fd);
+    m.web_fd = -1;
   }
 }
 

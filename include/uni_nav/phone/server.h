@@ -33,9 +33,12 @@
 #include "uni_nav/phone/clock_sync.h"
 #include "uni_nav/phone/protocol.h"
 #include "uni_nav/phone/status.h"
+#include "uni_nav/phone/websocket.h"
 
 namespace uni_nav {
 namespace phone {
+
+class TlsServerContext;  // tls.h
 
 enum class LogLevel { kDebug, kInfo, kWarn, kError };
 
@@ -65,6 +68,13 @@ struct ServerOptions {
   size_t max_send_buffer = 64 * 1024;
   int64_t linger_ns = 200'000'000;  ///< after a BYE, how long to wait for the peer to close
   ClockSync::Options clock_sync;
+  /// A second listener for phone browsers (docs/phone-protocol.md, "WebSocket transport"): the page at "/", the
+  /// protocol over a WebSocket at web.websocket_path, TLS when web_tls is set. Same sessions, limits and policies as
+  /// the TCP listener (one source over both; the unauthenticated slots are shared). Off when web_port < 0.
+  int web_port = -1;                            ///< 0: an ephemeral port (see Server::webPort())
+  std::string web_bind_address;                 ///< empty: bind_address
+  std::shared_ptr<const TlsServerContext> web_tls;  ///< null: plain HTTP (tests; phones need HTTPS)
+  WebOptions web;                               ///< web.max_frame 0: max_payload + header + tag
   /// Laptop monotonic clock (ns); default CLOCK_MONOTONIC. Tests may inject another.
   std::function<int64_t()> clock;
   std::function<void(ReceivedFrame&&)> on_frame;
@@ -72,7 +82,11 @@ struct ServerOptions {
 };
 
 struct ServerStats {
-  uint64_t connections = 0;          ///< accepted TCP connections
+  uint64_t connections = 0;          ///< accepted TCP connections (both listeners)
+  uint64_t web_connections = 0;      ///< of which on the web listener
+  uint64_t pages_served = 0;         ///< HTTP requests answered without a WebSocket (the page, 404s)
+  uint64_t web_errors = 0;           ///< connections closed for a TLS, HTTP or WebSocket framing error
+  uint64_t websocket_oversized = 0;  ///< of which a WebSocket frame over web.max_frame (closed 1009)
   uint64_t evicted_pending = 0;      ///< unauthenticated connections closed to make room for a newcomer
   uint64_t sessions = 0;             ///< authenticated sessions that became the source
   uint64_t busy_rejections = 0;      ///< authenticated while another source was active
@@ -108,6 +122,8 @@ class Server {
   Status start();
   /// The bound port (the chosen one when options.port was 0); 0 before start().
   uint16_t port() const;
+  /// The web listener's bound port; 0 when off or before start().
+  uint16_t webPort() const;
   /// Waits up to timeout_ms (less when a timer is due) for socket activity, then handles it: accepts, reads,
   /// delivers frames, sends PINGs, enforces timeouts. Never blocks on a peer. Returns an error only when the
   /// listening socket fails; per-connection problems are logged, counted and close that connection.
