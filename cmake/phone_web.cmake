@@ -33,7 +33,7 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/phone_camera_page.cpp.tmp
      "}}  // namespace uni_nav::phone\n")
 configure_file(${CMAKE_CURRENT_BINARY_DIR}/phone_camera_page.cpp.tmp ${CMAKE_CURRENT_BINARY_DIR}/phone_camera_page.cpp
                COPYONLY)
-set(UNI_NAV_PHONE_WEB_SOURCES src/phone/websocket.cpp src/phone/tls.cpp ${CMAKE_CURRENT_BINARY_DIR}/phone_camera_page.cpp)
+set(UNI_NAV_PHONE_WEB_SOURCES src/phone/websocket.cpp src/phone/tls.cpp src/phone/web_url.cpp ${CMAKE_CURRENT_BINARY_DIR}/phone_camera_page.cpp)
 
 if(NOT UNI_NAV_FUZZ)
   install(FILES ${UNI_NAV_PHONE_PAGE} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/web)

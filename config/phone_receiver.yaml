@@ -17,3 +17,11 @@ takeover_silence: 1.0     # s a silent source must be quiet before a new phone m
 open_timeout: 5.0         # opencv: open / read timeout, s
 reconnect_max: 5.0        # opencv: longest reconnect backoff, s
 jpeg_quality: 90          # opencv: camera/image_raw/compressed is encoded (only when subscribed)
+# The phone's browser as the camera (README "Stream from a phone's browser in three steps"; docs/phone-protocol.md,
+# "WebSocket transport"): an HTTPS page and a WebSocket carrying the same protocol, on a second port.
+web_port: 0               # 0 = off; e.g. 8443. The URL (key in its #fragment) and a QR code are printed at start
+web_host: ""              # host in that URL; "" = this machine's first non-loopback IPv4 address
+tls_cert_file: ""         # PEM certificate; "" (with tls_key_file "") = self-signed, made on first start
+tls_key_file: ""          # its PEM private key
+tls_dir: ""               # where the self-signed pair is kept; "" = $ROS_HOME/uni_nav (default ~/.ros/uni_nav)
+web_qr: true              # print the URL as a QR code on the terminal (needs Debian's qrencode)

@@ -246,6 +246,13 @@ struct ReceiverOptions {
   double open_timeout = 5.0;  ///< opencv: open / read timeouts
   double reconnect_max = 5.0;
   int jpeg_quality = 90;  ///< opencv: compressed topic of decoded sources
+  // The phone's browser as the camera (docs/phone-protocol.md, "WebSocket transport"): off unless web_port is set.
+  int web_port = 0;           ///< HTTPS page + WebSocket port; 0 = off
+  std::string web_host;       ///< host in the printed URL / QR code; empty: this machine's first non-loopback IPv4
+  std::string tls_cert_file;  ///< PEM certificate (chain); empty with tls_key_file: self-signed, made in tls_dir
+  std::string tls_key_file;   ///< its PEM private key
+  std::string tls_dir;        ///< where the self-signed one lives; empty: $ROS_HOME/uni_nav (~/.ros/uni_nav)
+  bool web_qr = true;         ///< print the page URL as a QR code (Debian's qrencode, when installed)
 
   template <class V>
   void visitParams(V&& v) {
@@ -267,6 +274,12 @@ struct ReceiverOptions {
     v("open_timeout", open_timeout);
     v("reconnect_max", reconnect_max);
     v("jpeg_quality", jpeg_quality);
+    v("web_port", web_port);
+    v("web_host", web_host);
+    v("tls_cert_file", tls_cert_file);
+    v("tls_key_file", tls_key_file);
+    v("tls_dir", tls_dir);
+    v("web_qr", web_qr);
   }
   std::vector<std::string> validate() const;
 };

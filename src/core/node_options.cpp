@@ -132,6 +132,11 @@ std::vector<std::string> ReceiverOptions::validate() const {
   if (source == "opencv" && url.empty())
     p.push_back("~url must be set for ~source opencv (http://host/video.mjpg, rtsp://..., /dev/video0)");
   if (port < 0 || port > 65535) p.push_back("~port must be in [0, 65535]");
+  if (web_port < 0 || web_port > 65535) p.push_back("~web_port must be in [0, 65535] (0: no web page)");
+  if (web_port != 0 && web_port == port) p.push_back("~web_port must differ from ~port");
+  if (web_port != 0 && source != "phone") p.push_back("~web_port needs ~source phone");
+  if (tls_cert_file.empty() != tls_key_file.empty())
+    p.push_back("~tls_cert_file and ~tls_key_file go together (both empty: a self-signed certificate)");
   if (decode_scale != 1 && decode_scale != 2 && decode_scale != 4 && decode_scale != 8)
     p.push_back("~decode_scale must be 1, 2, 4 or 8");
   if (max_frame_bytes < 1024) p.push_back("~max_frame_bytes must be >= 1024");

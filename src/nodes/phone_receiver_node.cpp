@@ -13,6 +13,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -30,6 +32,8 @@
 #include "uni_nav/phone/jpeg.h"
 #include "uni_nav/phone/latest_frame.h"
 #include "uni_nav/phone/server.h"
+#include "uni_nav/phone/tls.h"
+#include "uni_nav/phone/websocket.h"
 #include "uni_nav/ros/params.h"
 
 namespace uni_nav {
@@ -84,15 +88,17 @@ class PhoneReceiverNode {
           case phone::LogLevel::kError: ROS_ERROR("phone_receiver: %s", text.c_str()); break;
         }
       };
+      if (o_.web_port > 0 && !setupWeb(&so)) return false;
       server_.reset(new phone::Server(so));
       const phone::Status s = server_->start();
       if (!s) {
-        ROS_FATAL("phone_receiver: cannot listen on %s:%d: %s", o_.bind_address.c_str(), o_.port,
-                  s.describe().c_str());
+        ROS_FATAL("phone_receiver: cannot listen on %s:%d%s: %s", o_.bind_address.c_str(), o_.port,
+                  o_.web_port > 0 ? (" and " + std::to_string(o_.web_port)).c_str() : "", s.describe().c_str());
         return false;
       }
       ROS_INFO("phone_receiver: listening on %s:%u for an authenticated phone (max frame %d bytes, decode 1/%d)",
                o_.bind_address.c_str(), server_->port(), o_.max_frame_bytes, o_.decode_scale);
+      if (o_.web_port > 0) announcePage();
       source_thread_ = std::thread([this] { phoneLoop(); });
     } else {
       ROS_INFO("phone_receiver: reading %s through OpenCV (decode 1/%d)", o_.url.c_str(), o_.decode_scale);
@@ -113,6 +119,66 @@ class PhoneReceiverNode {
   }
 
  private:
+  // ~web_port: the certificate (the user's, or a self-signed one made once in ~tls_dir) and the page.
+  bool setupWeb(phone::ServerOptions* so) {
+    std::string cert = o_.tls_cert_file, key = o_.tls_key_file;
+    if (cert.empty()) {
+      phone::SelfSignedOptions ss;
+      ss.dir = o_.tls_dir;
+      if (ss.dir.empty()) {
+        const char* ros_home = std::getenv("ROS_HOME");
+        const char* home = std::getenv("HOME");
+        ss.dir = ros_home && *ros_home ? std::string(ros_home) + "/uni_nav"
+                                       : std::string(home && *home ? home : ".") + "/.ros/uni_nav";
+      }
+      ss.ip_addresses = phone::localIpv4Addresses();
+      if (!o_.web_host.empty()) ss.dns_names.push_back(o_.web_host);
+      phone::CertificatePaths paths;
+      const phone::Status s = phone::ensureSelfSignedCertificate(ss, &paths);
+      if (!s) {
+        ROS_FATAL("phone_receiver: ~web_port: cannot make a self-signed certificate in %s: %s", ss.dir.c_str(),
+                  s.describe().c_str());
+        return false;
+      }
+      cert = paths.cert_file;
+      key = paths.key_file;
+      if (paths.generated) ROS_INFO("phone_receiver: made a self-signed certificate %s (key %s)", cert.c_str(), key.c_str());
+    }
+    const phone::Status s = phone::TlsServerContext::create(cert, key, &tls_);
+    if (!s) {
+      ROS_FATAL("phone_receiver: ~web_port: %s", s.describe().c_str());
+      return false;
+    }
+    ROS_INFO("phone_receiver: HTTPS certificate %s, SHA-256 fingerprint %s (what the phone's browser shows)",
+             cert.c_str(), tls_->fingerprint().c_str());
+    so->web_port = o_.web_port;
+    so->web_tls = tls_;
+    so->web.page = phone::phoneCameraPage();
+    return true;
+  }
+
+  // The page's URL carries the key (in the fragment): printed on the terminal only, never into rosout or its logs.
+  void announcePage() {
+    std::string host = o_.web_host;
+    if (host.empty()) {
+      const auto ips = phone::localIpv4Addresses();
+      host = o_.bind_address != "0.0.0.0" && o_.bind_address != "::" ? o_.bind_address
+             : ips.empty()                                           ? "127.0.0.1"
+                                                                     : ips.front();
+    }
+    const std::string url = phone::phonePageUrl(host, server_->webPort(), key_);
+    ROS_INFO("phone_receiver: phone page on https://%s:%u/ (the URL with the key is printed on the terminal)",
+             host.c_str(), server_->webPort());
+    std::fprintf(stdout, "\nphone_receiver: open this on the phone (it holds the key: do not share it):\n  %s\n",
+                 url.c_str());
+    std::fflush(stdout);
+    if (o_.web_qr) {
+      const phone::Status q = phone::printQrCode(url, 1);
+      if (!q) ROS_WARN("phone_receiver: no QR code: %s; type the URL instead", q.describe().c_str());
+    }
+    std::fflush(stdout);
+  }
+
   void phoneLoop() {
     while (running_) {
       const phone::Status s = server_->poll(50);
@@ -379,6 +445,12 @@ class PhoneReceiverNode {
       stat.add("timeouts", s.timeouts);
       stat.add("disconnects", s.disconnects);
       stat.add("frames received", s.frames);
+      if (o_.web_port > 0) {
+        stat.add("web connections", s.web_connections);
+        stat.add("web pages served", s.pages_served);
+        stat.add("web errors (TLS, HTTP, WebSocket)", s.web_errors);
+        stat.add("WebSocket frames over the limit", s.websocket_oversized);
+      }
     } else {
       stat.add("source", o_.url);
       stat.add("reconnects", reconnects_.load());
@@ -389,6 +461,7 @@ class PhoneReceiverNode {
   std::vector<uint8_t> key_;
   phone::CameraModel file_model_;
   std::unique_ptr<phone::Server> server_;
+  std::shared_ptr<phone::TlsServerContext> tls_;
   phone::LatestFrame<Item> latest_;
   std::atomic<bool> running_{true};
   std::thread source_thread_, publish_thread_;

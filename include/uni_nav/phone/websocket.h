@@ -121,5 +121,15 @@ std::unique_ptr<StreamFilter> makeWebSocketFilter(const WebOptions& options, std
 /// The phone page compiled into the library (web/phone_camera.html).
 const std::string& phoneCameraPage();
 
+/// https://host:port/#key=<hex>: the page's address with the key in the fragment (browsers never send a fragment
+/// to the server; the page reads it and keeps it in memory only). IPv6 hosts are bracketed.
+std::string phonePageUrl(const std::string& host, uint16_t port, const std::vector<uint8_t>& key, bool tls = true);
+/// This machine's IPv4 addresses that are up and not loopback (getifaddrs), in interface order.
+std::vector<std::string> localIpv4Addresses();
+/// Writes `text` as a QR code (UTF-8 blocks) to the file descriptor out_fd with Debian's qrencode, the text given on
+/// its standard input (never on its command line, where other users could read it). kIoError when qrencode is not
+/// installed or fails.
+Status printQrCode(const std::string& text, int out_fd);
+
 }  // namespace phone
 }  // namespace uni_nav
