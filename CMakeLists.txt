@@ -367,6 +367,9 @@ if(CATKIN_ENABLE_TESTING)
     endforeach()
   endif()
 
+  # A phone's browser as the camera: headless Chromium streams to phone_receiver_node ~web_port (cmake/phone_web.cmake).
+  add_rostest(test/rostest/phone_browser.test DEPENDENCIES phone_receiver_node)
+
   # Policies: export/loader checks (python3-torch), C++ vs the Python reference on identical inputs, policy_node on a
   # recorded bag (12 s of the sample recording, converted at test time).
   add_test(NAME policy_export COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/policy/check_export.py

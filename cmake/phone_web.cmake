@@ -38,3 +38,4 @@ set(UNI_NAV_PHONE_WEB_SOURCES src/phone/websocket.cpp src/phone/tls.cpp src/phon
 if(NOT UNI_NAV_FUZZ)
   install(FILES ${UNI_NAV_PHONE_PAGE} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/web)
 endif()
+

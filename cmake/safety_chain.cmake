@@ -70,7 +70,7 @@ if(CATKIN_ENABLE_TESTING)
 
   # The rostests of the laptop side (policy, receiver, replay): CMakeLists.txt defines them, with what they need.
   set(UNI_NAV_LAPTOP_ROSTESTS replay_fixture replay_recording phone_stream phone_opencv policy_node full_chain
-      inspect_policy wheelchair_split policy_replay)
+      inspect_policy wheelchair_split policy_replay phone_browser)
   file(GLOB UNI_NAV_ROSTESTS RELATIVE ${UNI_NAV_SAFETY_ROOT} ${UNI_NAV_SAFETY_ROOT}/test/rostest/*.test)
   foreach(t ${UNI_NAV_LAPTOP_ROSTESTS})
     list(REMOVE_ITEM UNI_NAV_ROSTESTS test/rostest/${t}.test)
