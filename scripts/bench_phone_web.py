@@ -31,6 +31,8 @@ import time
 here = os.path.dirname(os.path.abspath(__file__))
 root = os.path.dirname(here)
 sys.path.insert(0, here)
+from bench_phone import cpu_seconds  # noqa: E402  (scripts/bench_phone.py)
+from uni_nav_stats import percentile  # noqa: E402  (the project's one percentile)
 bindir = os.path.join(os.environ.get("UNI_NAV_BUILD", os.path.join(root, "catkin_build")), "devel/lib/uni_nav")
 
 
@@ -40,17 +42,8 @@ def free_port():
         return s.getsockname()[1]
 
 
-def cpu_seconds(pid):
-    with open("/proc/%d/stat" % pid) as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def pct(values, q):
-    if not values:
-        return float("nan")
-    v = sorted(values)
-    return v[min(len(v) - 1, int(round(q * (len(v) - 1))))]
+    return percentile(values, q) if values else float("nan")
 
 
 def main():

@@ -707,6 +707,23 @@ TEST(PhoneWebSocket, PlainClientOnTheTlsPortRefused) {
   EXPECT_TRUE(h.waitFor([&] { return h.stats().web_errors == 1; }));
 }
 
+// A browser's spare connection that never sends a byte is closed at the handshake timeout, without counting a
+// timeout; one that sent half a request counts.
+TEST(PhoneWebSocket, UnusedBrowserConnectionsClosedQuietly) {
+  Harness h(false);
+  WsPhone idle(h.webPort(), false), half(h.webPort(), false);
+  half.write(bytes("GET /ws HTTP/1.1\r\n"));
+  bool eof_idle = false, eof_half = false;
+  const auto end = Clock::now() + std::chrono::seconds(3);
+  while ((!eof_idle || !eof_half) && Clock::now() < end) {
+    if (!eof_idle) (void)idle.readSome(20, &eof_idle);
+    if (!eof_half) (void)half.readSome(20, &eof_half);
+  }
+  EXPECT_TRUE(eof_idle && eof_half);
+  EXPECT_TRUE(h.waitFor([&] { return h.stats().timeouts == 1; }));
+  EXPECT_EQ(h.stats().timeouts, 1u);
+}
+
 TEST(PhoneWebSocket, CertificateFilesRefusedClearly) {
   std::shared_ptr<TlsServerContext> t;
   const Status s = TlsServerContext::create("/nonexistent/cert.pem", "/nonexistent/key.pem", &t);
