@@ -8,6 +8,7 @@ capture stamps close to now. The receiver printed the URL with the key and the c
 failure counted), nothing published, and the page's state text says why (read over the DevTools protocol)."""
 import os
 import secrets
+import shutil
 import socket
 import subprocess
 import sys
@@ -103,6 +104,8 @@ class PhoneBrowser(unittest.TestCase):
                             "the receiver did not print the page URL with the key:\n" + open(log.name).read())
             printed = open(log.name).read()
             self.assertIn(phone_browser.cert_sha256_fingerprint(cert), printed, "fingerprint not printed")
+            if shutil.which("qrencode"):
+                self.assertTrue(wait_for(lambda: "\u2588\u2588" in open(log.name).read(), 5.0), "no QR code printed")
 
             browser = phone_browser.HeadlessPhone(cert)
             t0 = time.time()

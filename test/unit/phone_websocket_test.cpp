@@ -724,6 +724,13 @@ TEST(PhoneWebSocket, UnusedBrowserConnectionsClosedQuietly) {
   EXPECT_EQ(h.stats().timeouts, 1u);
 }
 
+TEST(PhoneWebSocket, PageUrlCarriesTheKeyInTheFragment) {
+  const Bytes key = {0x00, 0x01, 0xab, 0xff};
+  EXPECT_EQ(phonePageUrl("192.168.1.5", 8443, key), "https://192.168.1.5:8443/#key=0001abff");
+  EXPECT_EQ(phonePageUrl("fe80::1", 8443, key, false), "http://[fe80::1]:8443/#key=0001abff");
+  for (const std::string& ip : localIpv4Addresses()) EXPECT_NE(ip.rfind("127.", 0), 0u) << ip;
+}
+
 TEST(PhoneWebSocket, CertificateFilesRefusedClearly) {
   std::shared_ptr<TlsServerContext> t;
   const Status s = TlsServerContext::create("/nonexistent/cert.pem", "/nonexistent/key.pem", &t);
