@@ -65,6 +65,7 @@
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">robot_state_publisher</exec_depend>
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">procps</exec_depend>            <!-- the benchmarks' CPU use -->
   <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">opencv-data</exec_depend>       <!-- uni_anonymize's cascades -->
+  <exec_depend condition="$UNI_NAV_CHAIR_SIDE != 1">qrencode</exec_depend>          <!-- the phone page's QR code -->
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
@@ -77,5 +78,7 @@
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">python3-skimage</test_depend>   <!-- a photograph with a face -->
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">slurm-wlm</test_depend>         <!-- uni_corpus_slurm -->
   <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">munge</test_depend>
+  <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">chromium</test_depend>          <!-- phone_browser -->
+  <test_depend condition="$UNI_NAV_CHAIR_SIDE != 1">python3-websocket</test_depend>
   <!-- Also the zstd command line tool (Debian zstd; no rosdep key for Debian), for the recording round trip. -->
 </package>

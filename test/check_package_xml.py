@@ -48,11 +48,14 @@ KEYS = {
     "nodejs": "nodejs", "npm": "npm", "liburdfdom-tools": "liburdfdom-tools", "python3-skimage": "python3-skimage",
     "python3-yaml": "python3-yaml",  # uni_corpus' manifests (also a test_depend)
     "slurm-wlm": "slurm-wlm", "munge": "munge",  # uni_corpus_slurm: a single-node Slurm on localhost
+    "chromium": "chromium", "python3-websocket": "python3-websocket",  # phone_browser: headless Chromium, DevTools
+    "qrencode": "qrencode",  # phone_receiver ~web_port: the page's URL as a QR code
     "zstd": None,  # the zstd CLI: no rosdep key for Debian (a comment in package.xml says so)
     # --rviz
     "rviz": None,  # optional (setup.sh --rviz, launch args rviz:=true)
 }
-NO_ROSDEP_KEY = {"libtorch-dev", "opencv-data", "libopencv-contrib-dev", "slurm-wlm", "munge"}  # keys in rosdep/uni_nav.yaml
+NO_ROSDEP_KEY = {"libtorch-dev", "opencv-data", "libopencv-contrib-dev", "slurm-wlm", "munge", "chromium",
+                 "python3-websocket", "qrencode"}  # keys in rosdep/uni_nav.yaml
 
 
 def setup_packages(text):
