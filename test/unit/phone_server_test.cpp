@@ -25,28 +25,25 @@
 #include "uni_nav/phone/jpeg.h"
 #include "uni_nav/phone/latest_frame.h"
 #include "uni_nav/phone/server.h"
+#include "phone_test_util.h"
 
 namespace uni_nav {
 namespace phone {
 namespace {
 
 using Bytes = std::vector<uint8_t>;
+using test::keyA;
+using test::keyB;
+using test::rawConnect;
+using test::smallJpeg;
 using Clock = std::chrono::steady_clock;
 constexpr int64_t kMs = 1'000'000;
 
-Bytes keyA() { return Bytes(32, 0x5A); }
-Bytes keyB() { return Bytes(32, 0xA5); }
 
 int64_t monoNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
 }
 
-Bytes smallJpeg(uint8_t shade) {
-  Bytes bgr(16 * 16 * 3, shade);
-  Bytes jpeg;
-  EXPECT_TRUE(encodeJpeg(bgr.data(), 16, 16, 48, 80, &jpeg));
-  return jpeg;
-}
 
 // A server polled on its own thread; frames and log lines collected.
 class Harness {
@@ -141,17 +138,6 @@ class Harness {
   std::vector<std::string> logs_;
 };
 
-// A plain blocking TCP socket, for peers that do not follow the protocol.
-int rawConnect(uint16_t port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a;
-  std::memset(&a, 0, sizeof(a));
-  a.sin_family = AF_INET;
-  a.sin_port = htons(port);
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
-  return fd;
-}
 
 void rawSend(int fd, const void* data, size_t n) {
   EXPECT_EQ(::send(fd, data, n, MSG_NOSIGNAL), static_cast<ssize_t>(n));

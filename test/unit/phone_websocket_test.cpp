@@ -26,12 +26,17 @@
 #include "uni_nav/phone/server.h"
 #include "uni_nav/phone/tls.h"
 #include "uni_nav/phone/websocket.h"
+#include "phone_test_util.h"
 
 namespace uni_nav {
 namespace phone {
 namespace {
 
 using Bytes = std::vector<uint8_t>;
+using test::keyA;
+using test::keyB;
+using test::rawConnect;
+using test::smallJpeg;
 using Clock = std::chrono::steady_clock;
 constexpr int64_t kMs = 1'000'000;
 const uint8_t kMask[4] = {0x37, 0xfa, 0x21, 0x3d};
@@ -247,15 +252,7 @@ TEST(PhoneWebSocket, BadUpgradesRefusedWithAnHttpAnswer) {
 
 // ---- the real server over sockets: a WebSocket phone built on ClientSession ----
 
-Bytes keyA() { return Bytes(32, 0x5A); }
-Bytes keyB() { return Bytes(32, 0xA5); }
 
-Bytes smallJpeg(uint8_t shade) {
-  Bytes bgr(16 * 16 * 3, shade);
-  Bytes jpeg;
-  EXPECT_TRUE(encodeJpeg(bgr.data(), 16, 16, 48, 80, &jpeg));
-  return jpeg;
-}
 
 // A self-signed certificate made once for the whole test program, in a fresh directory.
 std::shared_ptr<TlsServerContext> testTls(std::string* fingerprint = nullptr) {
@@ -345,23 +342,13 @@ class Harness {
   std::string logs_;
 };
 
-int connectTo(uint16_t port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a;
-  std::memset(&a, 0, sizeof(a));
-  a.sin_family = AF_INET;
-  a.sin_port = htons(port);
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
-  return fd;
-}
 
 // A browser-like WebSocket peer (blocking, OpenSSL client when tls): upgrade, then the protocol through
 // ClientSession, with hooks to send whatever bytes a test wants.
 class WsPhone {
  public:
   WsPhone(uint16_t port, bool tls, Bytes key = keyA()) : session_(std::move(key), "ws-phone") {
-    fd_ = connectTo(port);
+    fd_ = rawConnect(port);
     if (tls) {
       ctx_ = SSL_CTX_new(TLS_client_method());
       ssl_ = SSL_new(ctx_);
@@ -662,7 +649,7 @@ TEST_P(PhoneWebSocketServer, PageServedAndOneSourceAcrossBothListeners) {
   ASSERT_TRUE(p.makeFrame(1, jpeg, &m));
   p.sendMessage(m);
   ASSERT_TRUE(h.waitFor([&] { return h.frameCount() == 1; }));
-  const int fd = connectTo(h.tcpPort());
+  const int fd = rawConnect(h.tcpPort());
   ClientSession tcp(keyA(), "tcp-phone");
   Parser parser(kHandshakeMaxPayload);
   std::string bye;
