@@ -7,6 +7,7 @@
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <std_msgs/Bool.h>
+#include <arpa/inet.h>
 #include <time.h>
 
 #include <algorithm>
@@ -132,7 +133,10 @@ class PhoneReceiverNode {
                                        : std::string(home && *home ? home : ".") + "/.ros/uni_nav";
       }
       ss.ip_addresses = phone::localIpv4Addresses();
-      if (!o_.web_host.empty()) ss.dns_names.push_back(o_.web_host);
+      if (!o_.web_host.empty()) {
+        in_addr ip;
+        (inet_pton(AF_INET, o_.web_host.c_str(), &ip) == 1 ? ss.ip_addresses : ss.dns_names).push_back(o_.web_host);
+      }
       phone::CertificatePaths paths;
       const phone::Status s = phone::ensureSelfSignedCertificate(ss, &paths);
       if (!s) {

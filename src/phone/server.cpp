@@ -135,7 +135,6 @@ struct Connection {
   std::vector<uint8_t> out;
   size_t out_pos = 0;
   bool write_shut = false;
-  uint64_t bytes_in = 0;
   int64_t accepted_ns = 0;
   int64_t last_message_ns = 0;
   int64_t last_frame_ns = 0;  // the source: its last frame (or when it authenticated)
@@ -482,7 +481,6 @@ struct Server::Impl {
         const int64_t t = now();
         updateStats([n](ServerStats& s) { s.bytes_received += static_cast<uint64_t>(n); });
         budget -= std::min(budget, static_cast<size_t>(n));
-        c->bytes_in += static_cast<uint64_t>(n);
         if (c->state == Connection::State::kClosing) continue;  // discarded until the peer closes
         if (c->filter) {
           feedWeb(c, read_buf.data(), static_cast<size_t>(n), t);
@@ -599,8 +597,9 @@ struct Server::Impl {
       Connection* c = cp.get();
       switch (c->state) {
         case Connection::State::kHandshake:
-          if (t - c->accepted_ns >= o.handshake_timeout_ns && c->filter && c->bytes_in == 0) {
-            // Browsers open spare connections that they may never use: closed without a warning or a count.
+          if (t - c->accepted_ns >= o.handshake_timeout_ns && c->filter && c->filter->untouched()) {
+            // Browsers open spare connections (TLS done, no request) that they may never use: closed without a
+            // warning or a count.
             hardClose(c, "unused connection (a browser's spare one?)", LogLevel::kDebug);
           } else if (t - c->accepted_ns >= o.handshake_timeout_ns) {
             closeWithError(c, Status(StatusCode::kTimeout, "no valid AUTH within " +

@@ -257,6 +257,7 @@ class WebSocketFilter : public StreamFilter {
   }
 
   bool isOpen() const override { return upgraded_ && !closed_sent_; }
+  bool untouched() const override { return request_.empty() && !upgraded_ && !closed_sent_ && error_; }
   bool oversized() const override { return reader_error_ && reader_.closeCode() == WsClose::kTooBig; }
 
  private:

@@ -694,11 +694,11 @@ TEST(PhoneWebSocket, PlainClientOnTheTlsPortRefused) {
   EXPECT_TRUE(h.waitFor([&] { return h.stats().web_errors == 1; }));
 }
 
-// A browser's spare connection that never sends a byte is closed at the handshake timeout, without counting a
+// A browser's spare connection (TLS done, no request) is closed at the handshake timeout without counting a
 // timeout; one that sent half a request counts.
 TEST(PhoneWebSocket, UnusedBrowserConnectionsClosedQuietly) {
-  Harness h(false);
-  WsPhone idle(h.webPort(), false), half(h.webPort(), false);
+  Harness h(true);
+  WsPhone idle(h.webPort(), true), half(h.webPort(), true);
   half.write(bytes("GET /ws HTTP/1.1\r\n"));
   bool eof_idle = false, eof_half = false;
   const auto end = Clock::now() + std::chrono::seconds(3);

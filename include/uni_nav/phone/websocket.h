@@ -33,6 +33,8 @@ class StreamFilter {
   virtual bool isOpen() const = 0;
   /// Whether the last error was a frame over the size limit.
   virtual bool oversized() const { return false; }
+  /// Whether nothing has come through yet (no byte of a request; a TLS handshake alone counts as nothing).
+  virtual bool untouched() const { return false; }
 };
 
 // ---- RFC 6455 pieces ----
