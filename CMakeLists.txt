@@ -67,6 +67,7 @@ if(UNI_NAV_FUZZ)
   target_compile_options(phone_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(phone_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(phone_fuzzer uni_nav_phone_fuzz)
+  include(cmake/phone_web.cmake)  # websocket_fuzzer (scripts/fuzz_mcap.sh --websocket)
   return()
 endif()
 
@@ -140,11 +141,12 @@ if(UNI_NAV_SAMPLE_RECORDING)
 endif()
 
 # Phone RGB stream (ROS-free): protocol, authentication, clock sync, server/client, JPEG: docs/phone-protocol.md.
+include(cmake/phone_web.cmake)  # the phone's browser page, WebSocket + TLS transport: UNI_NAV_PHONE_WEB_SOURCES
 set(UNI_NAV_PHONE_SOURCES src/phone/status.cpp src/phone/protocol.cpp src/phone/clock_sync.cpp src/phone/jpeg.cpp
-    src/phone/server.cpp src/phone/client.cpp src/phone/camera_model.cpp)
+    src/phone/server.cpp src/phone/client.cpp src/phone/camera_model.cpp ${UNI_NAV_PHONE_WEB_SOURCES})
 add_library(uni_nav_phone ${UNI_NAV_PHONE_SOURCES})
 target_include_directories(uni_nav_phone PUBLIC include)
-target_link_libraries(uni_nav_phone PUBLIC Threads::Threads PRIVATE OpenSSL::Crypto JPEG::JPEG yaml-cpp)
+target_link_libraries(uni_nav_phone PUBLIC Threads::Threads PRIVATE OpenSSL::SSL OpenSSL::Crypto JPEG::JPEG yaml-cpp)
 set_target_properties(uni_nav_phone PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(uni_phone_sim src/tools/uni_phone_sim.cpp)
 target_link_libraries(uni_phone_sim uni_nav_phone uni_nav_recording uni_nav_core)
@@ -308,10 +310,10 @@ if(CATKIN_ENABLE_TESTING)
     add_library(uni_nav_phone_asan STATIC EXCLUDE_FROM_ALL ${UNI_NAV_PHONE_SOURCES})
     target_include_directories(uni_nav_phone_asan PUBLIC include)
     target_compile_options(uni_nav_phone_asan PRIVATE ${UNI_NAV_SAN_FLAGS})
-    target_link_libraries(uni_nav_phone_asan PUBLIC Threads::Threads OpenSSL::Crypto JPEG::JPEG yaml-cpp)
+    target_link_libraries(uni_nav_phone_asan PUBLIC Threads::Threads OpenSSL::SSL OpenSSL::Crypto JPEG::JPEG yaml-cpp)
   endif()
-  foreach(t phone_protocol phone_server phone_camera_model)
-    uni_nav_gtest_with_asan(${t} uni_nav_phone uni_nav_phone_asan JPEG::JPEG)
+  foreach(t phone_protocol phone_server phone_camera_model phone_websocket)
+    uni_nav_gtest_with_asan(${t} uni_nav_phone uni_nav_phone_asan JPEG::JPEG OpenSSL::SSL)
   endforeach()
 
   catkin_add_gtest(synth_test test/unit/synth_test.cpp)
@@ -364,6 +366,9 @@ if(CATKIN_ENABLE_TESTING)
                            ENVIRONMENT "UNI_NAV_SAMPLE_RECORDING=${UNI_NAV_SAMPLE}")
     endforeach()
   endif()
+
+  # A phone's browser as the camera: headless Chromium streams to phone_receiver_node ~web_port (cmake/phone_web.cmake).
+  add_rostest(test/rostest/phone_browser.test DEPENDENCIES phone_receiver_node)
 
   # Policies: export/loader checks (python3-torch), C++ vs the Python reference on identical inputs, policy_node on a
   # recorded bag (12 s of the sample recording, converted at test time).
