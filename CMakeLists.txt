@@ -184,11 +184,11 @@ if(UNI_NAV_RANDOM_MODELS)
 endif()
 
 add_executable(uni_mcap src/tools/uni_mcap.cpp)
-target_link_libraries(uni_mcap uni_nav_mcap)
+target_link_libraries(uni_mcap uni_nav_mcap uni_nav_core)
 install(TARGETS uni_mcap RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 add_executable(uni_mcap_bench src/tools/uni_mcap_bench.cpp)
-target_link_libraries(uni_mcap_bench uni_nav_mcap PkgConfig::ZSTD)
+target_link_libraries(uni_mcap_bench uni_nav_mcap uni_nav_core PkgConfig::ZSTD)
 
 # --- Thin ROS adapters (the laptop side; uni_nav_ros_base and the chair's nodes: cmake/safety_chain.cmake). ----------
 add_library(uni_nav_ros src/ros/mcap_conversion.cpp src/ros/image_conversion.cpp src/ros/recording_conversion.cpp

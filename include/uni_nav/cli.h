@@ -5,6 +5,15 @@
 //   if (auto rc = args.parse(argc, argv)) return *rc;   // --help (0) or a usage error (64), already reported
 //   if (out.empty()) return args.usage("--out is required");
 //
+// A tool with commands (`uni_mcap info FILE --json`) picks the command with cli::command() and parses the rest with
+// an Args of the command's own (named "tool CMD", with the command's help) from argv + 1:
+//
+//   std::string cmd;
+//   if (auto rc = uni_nav::cli::command("uni_tool", kHelp, {"info", "cat"}, argc, argv, &cmd)) return *rc;
+//   uni_nav::cli::Args args("uni_tool " + cmd, kInfoHelp);
+//   ...
+//   if (auto rc = args.parse(argc - 1, argv + 1)) return *rc;
+//
 // Options take their value as the next argument or after '=' (--rate 4, --rate=4). Numbers must parse completely
 // and be finite; integers must be integers. ROS remapping arguments (name:=value, as roslaunch passes) are skipped.
 #pragma once
@@ -71,6 +80,17 @@ class Args {
   std::vector<Spec> specs_;
   std::vector<Positional> positionals_;
 };
+
+/// The command of a tool with commands: argv[1]. std::nullopt with *command set when it is one of `commands`;
+/// otherwise the exit status to return now, already reported: kOk after --help / -h / help (`help` on stdout),
+/// kUsage when there is no command or an unknown one ("tool: why" and "(tool --help)" on stderr).
+std::optional<int> command(const std::string& tool, const std::string& help, const std::vector<std::string>& commands,
+                           int argc, const char* const* argv, std::string* command);
+inline std::optional<int> command(const std::string& tool, const std::string& help,
+                                  const std::vector<std::string>& commands, int argc, char** argv,
+                                  std::string* command) {
+  return cli::command(tool, help, commands, argc, const_cast<const char* const*>(argv), command);
+}
 
 }  // namespace cli
 }  // namespace uni_nav

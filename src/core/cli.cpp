@@ -133,5 +133,22 @@ int Args::fail(int status, const std::string& message) const {
   return status;
 }
 
+std::optional<int> command(const std::string& tool, const std::string& help, const std::vector<std::string>& commands,
+                           int argc, const char* const* argv, std::string* command) {
+  const Args reporter(tool, help);
+  if (argc < 2) return reporter.usage("a command is required");
+  const std::string a = argv[1];
+  if (a == "--help" || a == "-h" || a == "help") {
+    std::fputs(help.c_str(), stdout);
+    return kOk;
+  }
+  for (const std::string& c : commands)
+    if (c == a) {
+      *command = a;
+      return std::nullopt;
+    }
+  return reporter.usage("unknown command '" + a + "'");
+}
+
 }  // namespace cli
 }  // namespace uni_nav

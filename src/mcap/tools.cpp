@@ -1,6 +1,8 @@
 #include "uni_nav/mcap/tools.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <list>
 #include <map>
@@ -675,6 +677,29 @@ Status writeWithPartialSummary(const Source& source, const std::set<uint8_t>& dr
   buf.insert(buf.end(), kMagic, kMagic + sizeof(kMagic));
   s = out->write(buf.data(), buf.size());
   return s ? out->finish() : s;
+}
+
+bool parseTimeArgument(const std::string& s, Timestamp* t) {
+  char* end = nullptr;
+  if (s.size() > 2 && s.compare(s.size() - 2, 2, "ns") == 0) {
+    *t = std::strtoull(s.c_str(), &end, 10);
+    return end == s.c_str() + s.size() - 2;
+  }
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !(v >= 0) || !std::isfinite(v)) return false;
+  *t = static_cast<Timestamp>(std::llround(v * 1e9));
+  return true;
+}
+
+std::set<std::string> parseTopicList(const std::string& text) {
+  std::set<std::string> out;
+  size_t a = 0;
+  while (a <= text.size()) {
+    const size_t b = std::min(text.find(',', a), text.size());
+    if (b > a) out.insert(text.substr(a, b - a));
+    a = b + 1;
+  }
+  return out;
 }
 
 }  // namespace mcap

@@ -51,18 +51,6 @@ bool parseBagCompression(const std::string& name, rosbag::compression::Compressi
   return true;
 }
 
-bool parseTimeArgument(const std::string& s, uint64_t* t) {
-  char* end = nullptr;
-  if (s.size() > 2 && s.compare(s.size() - 2, 2, "ns") == 0) {
-    *t = std::strtoull(s.c_str(), &end, 10);
-    return end == s.c_str() + s.size() - 2;
-  }
-  const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0' || !(v >= 0) || !std::isfinite(v)) return false;
-  *t = static_cast<uint64_t>(std::llround(v * 1e9));
-  return true;
-}
-
 void writeBagMessage(rosbag::Bag* bag, const std::string& topic, const ros::Time& time,
                      const topic_tools::ShapeShifter& msg, bool latched, const std::string& callerid) {
   auto header = boost::make_shared<ros::M_string>();

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "uni_nav/cli.h"
 #include "uni_nav/mcap/decode.h"
 #include "uni_nav/mcap/json.h"
 #include "uni_nav/mcap/reader.h"
@@ -23,94 +24,56 @@
 
 using namespace uni_nav::mcap;
 using json = nlohmann::ordered_json;
+namespace cli = uni_nav::cli;
 
 namespace {
 
-constexpr int kExitOk = 0, kExitFailure = 1, kExitUnreadable = 2, kExitUsage = 64;
+using uni_nav::cli::kBadInput;
+using uni_nav::cli::kFailure;
+using uni_nav::cli::kOk;
 // validate: 0 ok, 1 damaged, 2 unreadable.
 
-const char* kUsage = R"(uni_mcap: inspect, dump, validate, recover and recompress MCAP files
-
-usage: uni_mcap <command> [options]
-
-commands:
-  info FILE [--json]
+// Each command's help (`uni_mcap CMD --help`); `uni_mcap --help` prints them all.
+const char* kInfoHelp = R"(  info FILE [--json]
         duration, start/end, per-channel counts, rates, encodings and schemas, chunk compression and ratio,
         attachments, metadata; says whether the summary was read or rebuilt by scanning a damaged file, and
         which groups a partial summary lacked (rebuilt from the data section)
-  cat FILE [--topics T1,T2] [--start TIME] [--end TIME] [--limit N] [--raw]
+)";
+const char* kCatHelp = R"(  cat FILE [--topics T1,T2] [--start TIME] [--end TIME] [--limit N] [--raw]
         messages in log-time order as JSON lines: topic, sequence, log_time, publish_time, schema and the decoded
         message (protobuf, json, ros1); --raw prints the bytes as base64 instead of decoding.
         TIME: seconds (12.5, 1700000000.25) or nanoseconds with an "ns" suffix; --start inclusive, --end exclusive.
         exit status 1 when messages could not be delivered (their channel has no Channel record in the file)
-  validate FILE [--quiet]
+)";
+const char* kValidateHelp = R"(  validate FILE [--quiet]
         checks every CRC, every index against the content, the statistics against the counts, and the summary
         against the data section and the spec's rules (named in the problems: e.g. chunk indexes whose messages'
         channels are not in the summary, a message without a Channel record).
         exit status: 0 ok, 1 damaged (problems listed), 2 unreadable (not MCAP, no header, cannot open)
-  recover IN OUT [--compression zstd|lz4|none] [--chunk-size BYTES]
+)";
+const char* kRecoverHelp = R"(  recover IN OUT [--compression zstd|lz4|none] [--chunk-size BYTES]
         rewrites a damaged or truncated file as a valid indexed file, keeping every complete record;
         reports how many messages were kept and lost
-  compress IN OUT [--compression zstd|lz4|none] [--chunk-size BYTES] [--level N]
+)";
+const char* kCompressHelp = R"(  compress IN OUT [--compression zstd|lz4|none] [--chunk-size BYTES] [--level N]
         rewrites a file with another chunk compression and chunk size
-
+)";
+const char* kFooter = R"(
 Errors name the file, the byte offset, the record and the reason. Output files are written as OUT.partial and
 renamed when complete. Exit status (other commands): 0 ok, 1 failure, 2 input unreadable, 64 usage.
 )";
 
-struct Args {
-  std::vector<std::string> positional;
-  std::map<std::string, std::string> options;
-  std::set<std::string> flags;
-};
-
-bool parseArgs(int argc, char** argv, int first, const std::set<std::string>& with_value,
-               const std::set<std::string>& flags, Args* out, std::string* error) {
-  for (int i = first; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.rfind("--", 0) == 0) {
-      std::string name = a.substr(2), value;
-      const size_t eq = name.find('=');
-      const bool has_eq = eq != std::string::npos;
-      if (has_eq) {
-        value = name.substr(eq + 1);
-        name = name.substr(0, eq);
-      }
-      if (flags.count(name)) {
-        out->flags.insert(name);
-      } else if (with_value.count(name)) {
-        if (!has_eq) {
-          if (i + 1 >= argc) {
-            *error = "option --" + name + " needs a value";
-            return false;
-          }
-          value = argv[++i];
-        }
-        out->options[name] = value;
-      } else {
-        *error = "unknown option " + a;
-        return false;
-      }
-    } else {
-      out->positional.push_back(a);
-    }
-  }
-  return true;
+std::string usageText() {
+  return std::string(
+             "uni_mcap: inspect, dump, validate, recover and recompress MCAP files\n\n"
+             "usage: uni_mcap <command> [options]   (uni_mcap <command> --help: the command's options)\n\n"
+             "commands:\n") +
+         kInfoHelp + kCatHelp + kValidateHelp + kRecoverHelp + kCompressHelp + kFooter;
 }
 
-bool parseTime(const std::string& s, Timestamp* t) {
-  if (s.empty()) return false;
-  char* end = nullptr;
-  if (s.size() > 2 && s.compare(s.size() - 2, 2, "ns") == 0) {
-    const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
-    if (end != s.c_str() + s.size() - 2) return false;
-    *t = v;
-    return true;
-  }
-  const double v = std::strtod(s.c_str(), &end);
-  if (*end != '\0' || !(v >= 0) || !std::isfinite(v)) return false;
-  *t = static_cast<Timestamp>(std::llround(v * 1e9));
-  return true;
+// The command's own parser: "uni_mcap CMD" in its messages, the command's help.
+cli::Args commandArgs(const std::string& cmd, const char* help) {
+  return cli::Args("uni_mcap " + cmd, std::string("usage: uni_mcap\n") + help + kFooter);
 }
 
 std::string formatTime(Timestamp t) {
@@ -146,9 +109,9 @@ int openOrExit(const std::string& path, std::unique_ptr<FileSource>* src) {
   Status s = FileSource::open(path, src);
   if (!s) {
     std::fprintf(stderr, "uni_mcap: %s\n", s.describe().c_str());
-    return kExitUnreadable;
+    return kBadInput;
   }
-  return kExitOk;
+  return kOk;
 }
 
 // Opens `path` for indexed reading (summary, or a scan of a damaged file); an exit status on failure.
@@ -157,9 +120,9 @@ int openIndexed(const std::string& path, std::unique_ptr<FileSource>* src, Index
   const Status s = r->open(**src);
   if (!s) {
     std::fprintf(stderr, "uni_mcap: %s\n", s.describe(path).c_str());
-    return kExitUnreadable;
+    return kBadInput;
   }
-  return kExitOk;
+  return kOk;
 }
 
 void printProblems(const std::string& file, const std::vector<Status>& problems, size_t max = 50) {
@@ -170,12 +133,12 @@ void printProblems(const std::string& file, const std::vector<Status>& problems,
 
 // ---------------------------------------------------------------------------------------------------------------
 
-int cmdInfo(const Args& a) {
-  if (a.positional.size() != 1) {
-    std::fprintf(stderr, "usage: uni_mcap info FILE [--json]\n");
-    return kExitUsage;
-  }
-  const std::string& path = a.positional[0];
+int cmdInfo(int argc, char** argv) {
+  std::string path;
+  bool as_json = false;
+  cli::Args args = commandArgs("info", kInfoHelp);
+  args.flag("--json", &as_json).positional("FILE", &path);
+  if (auto rc = args.parse(argc, argv)) return *rc;
   std::unique_ptr<FileSource> src;
   IndexedReader r;
   if (int rc = openIndexed(path, &src, &r)) return rc;
@@ -202,7 +165,7 @@ int cmdInfo(const Args& a) {
   }
   auto rate = [&](uint64_t n) { return duration > 0 && n > 1 ? (n - 1) / duration : 0.0; };
 
-  if (a.flags.count("json")) {
+  if (as_json) {
     json j;
     j["file"] = path;
     j["size"] = src->size();
@@ -244,7 +207,7 @@ int cmdInfo(const Args& a) {
     for (const auto& m : metadata) meta.push_back({{"name", m.name}, {"metadata", m.metadata}});
     j["metadata"] = meta;
     std::cout << j.dump(2) << "\n";
-    return kExitOk;
+    return kOk;
   }
 
   std::printf("file:        %s (%s)\n", path.c_str(), humanBytes(static_cast<double>(src->size())).c_str());
@@ -290,40 +253,22 @@ int cmdInfo(const Args& a) {
     std::fprintf(stderr, "problems:\n");
     printProblems(path, sum.problems);
   }
-  return kExitOk;
+  return kOk;
 }
 
-int cmdCat(const Args& a) {
-  if (a.positional.size() != 1) {
-    std::fprintf(stderr, "usage: uni_mcap cat FILE [--topics T1,T2] [--start TIME] [--end TIME] [--limit N] [--raw]\n");
-    return kExitUsage;
-  }
-  const std::string& path = a.positional[0];
+int cmdCat(int argc, char** argv) {
+  std::string path, topics, start, end;
+  int64_t limit = 0;
+  bool raw = false;
+  cli::Args args = commandArgs("cat", kCatHelp);
+  args.option("--topics", &topics).option("--start", &start).option("--end", &end).option("--limit", &limit);
+  args.flag("--raw", &raw).positional("FILE", &path);
+  if (auto rc = args.parse(argc, argv)) return *rc;
   ReadMessageOptions ro;
-  if (a.options.count("topics")) {
-    std::stringstream ss(a.options.at("topics"));
-    std::string t;
-    while (std::getline(ss, t, ','))
-      if (!t.empty()) ro.topics.insert(t);
-  }
-  if (a.options.count("start") && !parseTime(a.options.at("start"), &ro.start)) {
-    std::fprintf(stderr, "uni_mcap cat: bad --start '%s'\n", a.options.at("start").c_str());
-    return kExitUsage;
-  }
-  if (a.options.count("end") && !parseTime(a.options.at("end"), &ro.end)) {
-    std::fprintf(stderr, "uni_mcap cat: bad --end '%s'\n", a.options.at("end").c_str());
-    return kExitUsage;
-  }
-  uint64_t limit = 0;
-  if (a.options.count("limit")) {
-    char* end = nullptr;
-    limit = std::strtoull(a.options.at("limit").c_str(), &end, 10);
-    if (*end != '\0') {
-      std::fprintf(stderr, "uni_mcap cat: bad --limit\n");
-      return kExitUsage;
-    }
-  }
-  const bool raw = a.flags.count("raw") > 0;
+  ro.topics = parseTopicList(topics);
+  if (!start.empty() && !parseTimeArgument(start, &ro.start)) return args.usage("bad --start '" + start + "'");
+  if (!end.empty() && !parseTimeArgument(end, &ro.end)) return args.usage("bad --end '" + end + "'");
+  if (limit < 0) return args.usage("--limit needs a count >= 0 (0: all)");
   std::unique_ptr<FileSource> src;
   IndexedReader r;
   if (int rc = openIndexed(path, &src, &r)) return rc;
@@ -376,7 +321,7 @@ int cmdCat(const Args& a) {
         line = j.dump();
         std::fwrite(line.data(), 1, line.size(), stdout);
         std::fputc('\n', stdout);
-        return limit == 0 || ++n < limit;
+        return limit == 0 || ++n < static_cast<uint64_t>(limit);
       },
       [&](const Status& p) { problems.push_back(p); });
   std::fflush(stdout);
@@ -388,19 +333,18 @@ int cmdCat(const Args& a) {
     printProblems(path, problems);
   }
   if (!s) std::fprintf(stderr, "uni_mcap cat: %s\n", s.describe(path).c_str());
-  return s ? kExitOk : kExitFailure;
+  return s ? kOk : kFailure;
 }
 
-int cmdValidate(const Args& a) {
-  if (a.positional.size() != 1) {
-    std::fprintf(stderr, "usage: uni_mcap validate FILE [--quiet]\n");
-    return kExitUsage;
-  }
-  const std::string& path = a.positional[0];
+int cmdValidate(int argc, char** argv) {
+  std::string path;
+  bool quiet = false;
+  cli::Args args = commandArgs("validate", kValidateHelp);
+  args.flag("--quiet", &quiet).positional("FILE", &path);
+  if (auto rc = args.parse(argc, argv)) return *rc;
   std::unique_ptr<FileSource> src;
   if (int rc = openOrExit(path, &src)) return rc;
   const ValidationReport rep = validate(*src);
-  const bool quiet = a.flags.count("quiet") > 0;
   const char* verdict = rep.verdict == ValidationReport::Verdict::kOk        ? "ok"
                         : rep.verdict == ValidationReport::Verdict::kDamaged ? "damaged"
                                                                              : "unreadable";
@@ -416,56 +360,27 @@ int cmdValidate(const Args& a) {
   }
 }
 
-bool writerOptionsFrom(const Args& a, WriterOptions* o, std::string* error) {
-  if (a.options.count("compression")) {
-    std::string c = a.options.at("compression");
-    if (c == "none") c = "";
-    if (!isSupportedCompression(c)) {
-      *error = "--compression must be zstd, lz4 or none";
-      return false;
-    }
-    o->compression = c;
-  }
-  if (a.options.count("chunk-size")) {
-    char* end = nullptr;
-    o->chunk_size = std::strtoull(a.options.at("chunk-size").c_str(), &end, 10);
-    if (*end != '\0' || o->chunk_size == 0) {
-      *error = "--chunk-size must be a positive number of bytes";
-      return false;
-    }
-  }
-  if (a.options.count("level")) {
-    char* end = nullptr;
-    o->compression_level = static_cast<int>(std::strtol(a.options.at("level").c_str(), &end, 10));
-    if (*end != '\0') {
-      *error = "--level must be an integer";
-      return false;
-    }
-  }
-  const Status s = o->validate();
-  if (!s) *error = s.message;
-  return s.isOk();
-}
-
-int cmdRewrite(const Args& a, bool recover) {
-  const char* name = recover ? "recover" : "compress";
-  if (a.positional.size() != 2) {
-    std::fprintf(stderr, "usage: uni_mcap %s IN OUT [--compression zstd|lz4|none] [--chunk-size BYTES]%s\n", name,
-                 recover ? "" : " [--level N]");
-    return kExitUsage;
-  }
-  const std::string &in = a.positional[0], &out = a.positional[1];
-  if (in == out) {
-    std::fprintf(stderr, "uni_mcap %s: IN and OUT must differ\n", name);
-    return kExitUsage;
-  }
+int cmdRewrite(int argc, char** argv, bool recover) {
+  const std::string name = recover ? "recover" : "compress";
   WriterOptions o;
-  o.library = "uni_mcap " + std::string(name);
-  std::string error;
-  if (!writerOptionsFrom(a, &o, &error)) {
-    std::fprintf(stderr, "uni_mcap %s: %s\n", name, error.c_str());
-    return kExitUsage;
+  o.library = "uni_mcap " + name;
+  std::string in, out, compression;
+  int64_t chunk_size = static_cast<int64_t>(o.chunk_size);
+  cli::Args args = commandArgs(name, recover ? kRecoverHelp : kCompressHelp);
+  args.option("--compression", &compression).option("--chunk-size", &chunk_size);
+  if (!recover) args.option("--level", &o.compression_level);
+  args.positional("IN", &in).positional("OUT", &out);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (in == out) return args.usage("IN and OUT must differ");
+  if (!compression.empty()) {
+    if (compression == "none") compression = "";
+    if (!isSupportedCompression(compression)) return args.usage("--compression must be zstd, lz4 or none");
+    o.compression = compression;
   }
+  if (chunk_size <= 0) return args.usage("--chunk-size must be a positive number of bytes");
+  o.chunk_size = static_cast<uint64_t>(chunk_size);
+  const Status valid = o.validate();
+  if (!valid) return args.usage(valid.message);
   std::unique_ptr<FileSource> src;
   if (int rc = openOrExit(in, &src)) return rc;
   RewriteReport rep;
@@ -473,18 +388,18 @@ int cmdRewrite(const Args& a, bool recover) {
   Status s = rewrite(*src, out, o, &rep, [&](uint64_t done, uint64_t total) {
     const int pct = total ? static_cast<int>(100.0 * done / total) : 100;
     if (pct / 10 != last_pct / 10) {
-      std::fprintf(stderr, "uni_mcap %s: %3d%%\n", name, pct);
+      std::fprintf(stderr, "uni_mcap %s: %3d%%\n", name.c_str(), pct);
       last_pct = pct;
     }
   });
   if (!s) {
-    std::fprintf(stderr, "uni_mcap %s: %s\n", name, s.describe(out).c_str());
-    return rep.stop.code == StatusCode::kNotMcap ? kExitUnreadable : kExitFailure;
+    std::fprintf(stderr, "uni_mcap %s: %s\n", name.c_str(), s.describe(out).c_str());
+    return rep.stop.code == StatusCode::kNotMcap ? kBadInput : kFailure;
   }
   if (rep.stop.code == StatusCode::kNotMcap) {
-    std::fprintf(stderr, "uni_mcap %s: %s\n", name, rep.stop.describe(in).c_str());
+    std::fprintf(stderr, "uni_mcap %s: %s\n", name.c_str(), rep.stop.describe(in).c_str());
     std::remove(out.c_str());
-    return kExitUnreadable;
+    return kBadInput;
   }
   std::printf("%s -> %s: kept %" PRIu64 " messages, %" PRIu64 " schemas, %" PRIu64 " channels, %" PRIu64
               " attachments, %" PRIu64 " metadata; lost %" PRIu64 " messages%s\n",
@@ -496,40 +411,19 @@ int cmdRewrite(const Args& a, bool recover) {
     std::fprintf(stderr, "%zu problem(s) in the input:\n", rep.problems.size());
     printProblems(in, rep.problems);
   }
-  return kExitOk;
+  return kOk;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help")) {
-    std::fputs(kUsage, argc < 2 ? stderr : stdout);
-    return argc < 2 ? kExitUsage : kExitOk;
-  }
-  const std::string cmd = argv[1];
-  for (int i = 2; i < argc; ++i)
-    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-      std::fputs(kUsage, stdout);
-      return kExitOk;
-    }
-  Args a;
-  std::string error;
-  bool ok = false;
-  if (cmd == "info") ok = parseArgs(argc, argv, 2, {}, {"json"}, &a, &error);
-  else if (cmd == "cat") ok = parseArgs(argc, argv, 2, {"topics", "start", "end", "limit"}, {"raw"}, &a, &error);
-  else if (cmd == "validate") ok = parseArgs(argc, argv, 2, {}, {"quiet"}, &a, &error);
-  else if (cmd == "recover") ok = parseArgs(argc, argv, 2, {"compression", "chunk-size"}, {}, &a, &error);
-  else if (cmd == "compress") ok = parseArgs(argc, argv, 2, {"compression", "chunk-size", "level"}, {}, &a, &error);
-  else {
-    std::fprintf(stderr, "uni_mcap: unknown command '%s' (uni_mcap --help)\n", cmd.c_str());
-    return kExitUsage;
-  }
-  if (!ok) {
-    std::fprintf(stderr, "uni_mcap %s: %s\n", cmd.c_str(), error.c_str());
-    return kExitUsage;
-  }
-  if (cmd == "info") return cmdInfo(a);
-  if (cmd == "cat") return cmdCat(a);
-  if (cmd == "validate") return cmdValidate(a);
-  return cmdRewrite(a, cmd == "recover");
+  std::string cmd;
+  if (auto rc = cli::command("uni_mcap", usageText(), {"info", "cat", "validate", "recover", "compress"}, argc, argv,
+                             &cmd))
+    return *rc;
+  // The command parses the rest: argv + 1 (its argv[0] is the command's name).
+  if (cmd == "info") return cmdInfo(argc - 1, argv + 1);
+  if (cmd == "cat") return cmdCat(argc - 1, argv + 1);
+  if (cmd == "validate") return cmdValidate(argc - 1, argv + 1);
+  return cmdRewrite(argc - 1, argv + 1, cmd == "recover");
 }

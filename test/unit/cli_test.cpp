@@ -80,6 +80,39 @@ TEST(Cli, Conventions) {
   EXPECT_EQ(a.fail(kBadInput, "x: unreadable"), kBadInput);
 }
 
+// A tool with commands: cli::command() picks argv[1]; the command's own Args parses argv + 1.
+std::optional<int> runCommand(std::vector<const char*> argv, std::string* cmd, Parsed* p) {
+  argv.insert(argv.begin(), "tool");
+  const int argc = static_cast<int>(argv.size());
+  if (auto rc = command("tool", "usage: tool info|cat ...\n", {"info", "cat"}, argc, argv.data(), cmd)) return rc;
+  Args a("tool " + *cmd, "usage: tool " + *cmd + " INPUT [--quiet]\n");
+  a.flag("--quiet", &p->quiet).positional("INPUT", &p->input);
+  if (*cmd == "cat") a.option("--out", &p->out);
+  return a.parse(argc - 1, argv.data() + 1);
+}
+
+TEST(Cli, Commands) {
+  std::string cmd;
+  Parsed p;
+  EXPECT_FALSE(runCommand({"cat", "in.mcap", "--out=x", "--quiet"}, &cmd, &p));
+  EXPECT_EQ(cmd, "cat");
+  EXPECT_EQ(p.input, "in.mcap");
+  EXPECT_EQ(p.out, "x");
+  EXPECT_TRUE(p.quiet);
+  Parsed q;
+  EXPECT_FALSE(runCommand({"info", "--quiet", "f"}, &cmd, &q));
+  EXPECT_EQ(cmd, "info");
+  EXPECT_EQ(q.input, "f");
+  // --help of the tool and of a command: 0; a missing or unknown command, or a command's usage error: 64.
+  for (const char* help : {"--help", "-h", "help"}) EXPECT_EQ(runCommand({help}, &cmd, &p), kOk) << help;
+  EXPECT_EQ(runCommand({"info", "--help"}, &cmd, &p), kOk);
+  EXPECT_EQ(runCommand({}, &cmd, &p), kUsage);
+  EXPECT_EQ(runCommand({"frobnicate", "in"}, &cmd, &p), kUsage);
+  EXPECT_EQ(runCommand({"--quiet", "info", "in"}, &cmd, &p), kUsage);  // the command comes first
+  EXPECT_EQ(runCommand({"info", "in", "--out", "x"}, &cmd, &p), kUsage);  // --out is cat's only
+  EXPECT_EQ(runCommand({"cat"}, &cmd, &p), kUsage);                      // INPUT missing
+}
+
 }  // namespace
 }  // namespace cli
 }  // namespace uni_nav

@@ -1,4 +1,5 @@
-// File-level operations behind the `uni_mcap` command: validation and rewriting (recovery, recompression).
+// File-level operations behind the `uni_mcap` command: validation and rewriting (recovery, recompression), and the
+// command-line values of the MCAP tools (uni_mcap, mcap_to_bag).
 #pragma once
 
 #include <cstdint>
@@ -50,6 +51,12 @@ Status rewrite(const Source& source, const std::string& out_path, const WriterOp
 /// when `drop` holds kSummaryOffset); without any summary record left, summary_start is 0. For tests and benchmarks.
 /// Fails (kInvalidRecord) when `source` has no intact footer and summary.
 Status writeWithPartialSummary(const Source& source, const std::set<uint8_t>& drop, Sink* out);
+
+/// A time on the recording's clock as the tools take it: "12.5" (seconds) or "12500000000ns" -> nanoseconds; false
+/// for anything else (negative, not finite, junk).
+bool parseTimeArgument(const std::string& text, Timestamp* ns);
+/// "A,B,,C" -> {A, B, C} (empty items skipped): the tools' --topics / --exclude.
+std::set<std::string> parseTopicList(const std::string& text);
 
 }  // namespace mcap
 }  // namespace uni_nav

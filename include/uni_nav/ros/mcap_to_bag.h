@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "uni_nav/mcap/status.h"
+#include "uni_nav/mcap/tools.h"
 
 namespace uni_nav {
 
@@ -46,8 +47,8 @@ std::string joinProblems(const std::vector<std::string>& problems);
 
 /// "lz4" / "bz2" / "none" -> the rosbag compression; false for anything else.
 bool parseBagCompression(const std::string& name, rosbag::compression::CompressionType* out);
-/// "12.5" (seconds) or "12500000000ns" -> nanoseconds; false for anything else (negative, not finite, junk).
-bool parseTimeArgument(const std::string& text, uint64_t* ns);
+/// --start / --end: the MCAP tools' time argument (uni_nav/mcap/tools.h).
+using mcap::parseTimeArgument;
 
 /// Writes one message with a full connection header (type, md5, definition, callerid "/mcap_to_bag" when empty,
 /// latching), so that `rosbag play` republishes it as recorded. Throws what rosbag::Bag::write throws.
