@@ -24,7 +24,7 @@ target_link_libraries(uni_nav_bag PUBLIC uni_nav_ros uni_nav_trajectory_io uni_n
 add_dependencies(uni_nav_bag ${PROJECT_NAME}_generate_messages_cpp)
 
 add_executable(mcap_to_bag ${UNI_NAV_TRAINING_ROOT}/src/tools/mcap_to_bag.cpp)
-target_link_libraries(mcap_to_bag uni_nav_bag)
+target_link_libraries(mcap_to_bag uni_nav_bag uni_nav_core)
 install(TARGETS mcap_to_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(TARGETS uni_nav_trajectory_io uni_nav_bag
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

@@ -4,17 +4,17 @@
 // uni_nav/ros/training_bag.h); this file parses the arguments.
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <map>
-#include <set>
-#include <sstream>
+#include <limits>
 #include <string>
-#include <vector>
+#include <utility>
 
+#include "uni_nav/cli.h"
+#include "uni_nav/mcap/tools.h"
 #include "uni_nav/ros/mcap_to_bag.h"
 #include "uni_nav/ros/training_bag.h"
 
 using namespace uni_nav;
+namespace cli = uni_nav::cli;
 
 namespace {
 
@@ -69,26 +69,6 @@ Exit status: 0 ok (also for a damaged input that converted), 1 failure, or messa
 --trajectory also: no accepted segment, a trajectory that is not this recording's), 64 usage.
 )";
 
-int usageError(const std::string& what) {
-  std::fprintf(stderr, "mcap_to_bag: %s\n(mcap_to_bag --help)\n", what.c_str());
-  return 64;
-}
-
-std::set<std::string> splitList(const std::string& s) {
-  std::set<std::string> out;
-  std::stringstream ss(s);
-  std::string t;
-  while (std::getline(ss, t, ','))
-    if (!t.empty()) out.insert(t);
-  return out;
-}
-
-bool parseNumber(const std::string& s, double* out) {
-  char* end = nullptr;
-  *out = std::strtod(s.c_str(), &end);
-  return !s.empty() && *end == '\0' && std::isfinite(*out);
-}
-
 int report(ConversionFailure failure, const std::string& error, const std::string& summary) {
   // kIncomplete: the bag was written (its summary is printed), but messages could not be delivered.
   if (failure == ConversionFailure::kNone || failure == ConversionFailure::kIncomplete)
@@ -100,78 +80,67 @@ int report(ConversionFailure failure, const std::string& error, const std::strin
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> pos;
-  std::map<std::string, std::string> opt;
+  std::string in, out, compression_name = "lz4", topics, exclude, start, end, stamps, profile = "auto", trajectory,
+                       outing;
+  int64_t chunk_size = 768 * 1024;
+  const double unset = std::numeric_limits<double>::quiet_NaN();  // cli::Args takes finite numbers only
+  double camera_height = unset, stamp_tolerance = unset, max_gap = unset;
   bool quiet = false, decode_rgb = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "--decode-rgb") {
-      decode_rgb = true;
-    } else if (a.rfind("--", 0) == 0) {
-      static const std::set<std::string> known = {"compression", "chunk-size", "topics", "exclude", "start", "end",
-                                                  "stamps", "profile", "trajectory", "outing", "camera-height",
-                                                  "stamp-tolerance", "max-gap"};
-      const std::string name = a.substr(2);
-      if (!known.count(name) || i + 1 >= argc) return usageError("unknown option or missing value: " + a);
-      opt[name] = argv[++i];
-    } else {
-      pos.push_back(a);
-    }
-  }
-  if (pos.size() != 2) {
-    std::fputs(kUsage, stderr);
-    return 64;
-  }
+  cli::Args args("mcap_to_bag", kUsage);
+  args.option("--compression", &compression_name).option("--chunk-size", &chunk_size);
+  args.option("--topics", &topics).option("--exclude", &exclude).option("--start", &start).option("--end", &end);
+  args.option("--stamps", &stamps).option("--profile", &profile).flag("--decode-rgb", &decode_rgb);
+  args.flag("--quiet", &quiet).option("--trajectory", &trajectory).option("--outing", &outing);
+  args.option("--camera-height", &camera_height).option("--stamp-tolerance", &stamp_tolerance);
+  args.option("--max-gap", &max_gap);
+  args.positional("IN.mcap", &in).positional("OUT.bag (OUT_DIR with --trajectory)", &out);
+  if (auto rc = args.parse(argc, argv)) return *rc;
   rosbag::compression::CompressionType compression = rosbag::compression::LZ4;
-  if (opt.count("compression") && !parseBagCompression(opt["compression"], &compression))
-    return usageError("--compression must be lz4, bz2 or none");
-  uint32_t chunk_size = 768 * 1024;
-  if (opt.count("chunk-size")) chunk_size = static_cast<uint32_t>(std::strtoul(opt["chunk-size"].c_str(), nullptr, 10));
-  const std::string profile = opt.count("profile") ? opt["profile"] : "auto";
+  if (!parseBagCompression(compression_name, &compression))
+    return args.usage("--compression must be lz4, bz2 or none");
+  if (chunk_size <= 0 || chunk_size > std::numeric_limits<uint32_t>::max())
+    return args.usage("--chunk-size must be a positive number of bytes (< 4 GiB)");
 
-  if (opt.count("trajectory")) {
-    for (const char* other : {"topics", "exclude", "start", "end", "stamps"})
-      if (opt.count(other)) return usageError(std::string("--") + other + " does not apply with --trajectory");
-    if (decode_rgb) return usageError("--decode-rgb does not apply with --trajectory");
+  const std::pair<const char*, bool> plain_only[] = {{"--topics", !topics.empty()}, {"--exclude", !exclude.empty()},
+                                                     {"--start", !start.empty()},   {"--end", !end.empty()},
+                                                     {"--stamps", !stamps.empty()}, {"--decode-rgb", decode_rgb}};
+  const std::pair<const char*, bool> training_only[] = {{"--outing", !outing.empty()},
+                                                        {"--camera-height", !std::isnan(camera_height)},
+                                                        {"--stamp-tolerance", !std::isnan(stamp_tolerance)},
+                                                        {"--max-gap", !std::isnan(max_gap)}};
+  if (!trajectory.empty()) {
+    for (const auto& p : plain_only)
+      if (p.second) return args.usage(std::string(p.first) + " does not apply with --trajectory");
     TrainingBagOptions o;
-    o.recording = pos[0];
-    o.out_dir = pos[1];
-    o.trajectory = opt["trajectory"];
-    if (opt.count("outing")) o.outing = opt["outing"];
+    o.recording = in;
+    o.out_dir = out;
+    o.trajectory = trajectory;
+    o.outing = outing;
     o.profile = profile;
     o.compression = compression;
-    o.chunk_size = chunk_size;
+    o.chunk_size = static_cast<uint32_t>(chunk_size);
     o.quiet = quiet;
-    const std::pair<const char*, double*> numbers[] = {
-        {"camera-height", &o.camera_height}, {"stamp-tolerance", &o.stamp_tolerance}, {"max-gap", &o.max_gap}};
-    for (const auto& n : numbers)
-      if (opt.count(n.first) && !parseNumber(opt[n.first], n.second))
-        return usageError(std::string("--") + n.first + " needs a number");
+    o.camera_height = camera_height;  // NaN: the profile's
+    if (!std::isnan(stamp_tolerance)) o.stamp_tolerance = stamp_tolerance;
+    if (!std::isnan(max_gap)) o.max_gap = max_gap;
     const TrainingBagResult r = writeTrainingBags(o);
     return report(r.failure, r.error, r.summary);
   }
-  for (const char* only : {"outing", "camera-height", "stamp-tolerance", "max-gap"})
-    if (opt.count(only)) return usageError(std::string("--") + only + " needs --trajectory");
+  for (const auto& p : training_only)
+    if (p.second) return args.usage(std::string(p.first) + " needs --trajectory");
 
   McapToBagOptions o;
-  o.input = pos[0];
-  o.output = pos[1];
+  o.input = in;
+  o.output = out;
   o.compression = compression;
-  o.chunk_size = chunk_size;
-  if (opt.count("topics")) o.topics = splitList(opt["topics"]);
-  if (opt.count("exclude")) o.exclude = splitList(opt["exclude"]);
-  if (opt.count("start") && !parseTimeArgument(opt["start"], &o.start)) return usageError("bad --start");
-  if (opt.count("end") && !parseTimeArgument(opt["end"], &o.end)) return usageError("bad --end");
-  o.time_range_given = opt.count("start") || opt.count("end");
-  if (opt.count("stamps") && opt["stamps"] != "header" && opt["stamps"] != "log")
-    return usageError("--stamps must be log or header");
-  o.header_stamps = opt.count("stamps") && opt["stamps"] == "header";
+  o.chunk_size = static_cast<uint32_t>(chunk_size);
+  o.topics = mcap::parseTopicList(topics);
+  o.exclude = mcap::parseTopicList(exclude);
+  if (!start.empty() && !parseTimeArgument(start, &o.start)) return args.usage("bad --start");
+  if (!end.empty() && !parseTimeArgument(end, &o.end)) return args.usage("bad --end");
+  o.time_range_given = !start.empty() || !end.empty();
+  if (!stamps.empty() && stamps != "header" && stamps != "log") return args.usage("--stamps must be log or header");
+  o.header_stamps = stamps == "header";
   o.profile = profile;
   o.decode_rgb = decode_rgb;
   o.quiet = quiet;
