@@ -20,7 +20,7 @@ target_link_libraries(uni_nav_privacy PUBLIC uni_nav_recording uni_nav_mcap nloh
 set_target_properties(uni_nav_privacy PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(uni_anonymize ${UNI_NAV_PRIVACY_ROOT}/src/tools/uni_anonymize.cpp)
-target_link_libraries(uni_anonymize uni_nav_privacy)
+target_link_libraries(uni_anonymize uni_nav_privacy uni_nav_core)
 
 add_library(uni_nav_audit ${UNI_NAV_PRIVACY_ROOT}/src/audit/audit.cpp ${UNI_NAV_PRIVACY_ROOT}/src/audit/signals.cpp)
 target_include_directories(uni_nav_audit PUBLIC ${UNI_NAV_PRIVACY_ROOT}/include ${EIGEN3_INCLUDE_DIRS}
@@ -30,7 +30,7 @@ target_link_libraries(uni_nav_audit PUBLIC uni_nav_recording uni_nav_mcap nlohma
 set_target_properties(uni_nav_audit PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(uni_audit ${UNI_NAV_PRIVACY_ROOT}/src/tools/uni_audit.cpp)
-target_link_libraries(uni_audit uni_nav_audit)
+target_link_libraries(uni_audit uni_nav_audit uni_nav_core)
 
 install(TARGETS uni_anonymize uni_audit RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(TARGETS uni_nav_privacy uni_nav_audit

@@ -1,7 +1,8 @@
 # Closed-loop simulation (include()d from CMakeLists.txt, inside the catkin project, after the libraries, nodes and the
 # sample recording are defined): docs/closed-loop-simulation.md.
 #   uni_nav_synth  + view (the street from any pose, the recordings' pixels), street_terrain (the street as the ground
-#                    of a simulated chair: surface height, staircases, obstacles)
+#                    of a simulated chair: surface height, staircases, obstacles), view_job (uni_sim_view's work:
+#                    the view from a base on the street to an image file, the render benchmark)
 #   uni_nav_phone  + sim_phone (the simulated phone's clock and reconnecting client; uni_phone_sim uses it too)
 #   uni_nav_policy_core + overlay (policy_node's camera overlay with the waypoints)
 #   sim_camera_node  renders the chair's camera view and streams it over the phone protocol
@@ -11,7 +12,8 @@
 # a few seconds) and the scenarios' goals made from it (topological maps, uni_topomap) or rendered (goal images).
 get_filename_component(UNI_NAV_SIM_ROOT "${CMAKE_CURRENT_LIST_DIR}/.." ABSOLUTE)
 
-target_sources(uni_nav_synth PRIVATE ${UNI_NAV_SIM_ROOT}/src/synth/view.cpp ${UNI_NAV_SIM_ROOT}/src/synth/street_terrain.cpp)
+target_sources(uni_nav_synth PRIVATE ${UNI_NAV_SIM_ROOT}/src/synth/view.cpp ${UNI_NAV_SIM_ROOT}/src/synth/street_terrain.cpp
+               ${UNI_NAV_SIM_ROOT}/src/synth/view_job.cpp)
 target_link_libraries(uni_nav_synth PUBLIC uni_nav_core)
 set_target_properties(uni_nav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_sources(uni_nav_phone PRIVATE ${UNI_NAV_SIM_ROOT}/src/phone/sim_phone.cpp)
@@ -24,7 +26,7 @@ target_link_libraries(sim_camera_node uni_nav_synth uni_nav_phone)
 target_link_libraries(chair_monitor_node uni_nav_core)
 
 add_executable(uni_sim_view ${UNI_NAV_SIM_ROOT}/src/tools/uni_sim_view.cpp)
-target_link_libraries(uni_sim_view uni_nav_synth)
+target_link_libraries(uni_sim_view uni_nav_synth uni_nav_core)
 install(TARGETS uni_sim_view RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 catkin_install_python(PROGRAMS ${UNI_NAV_SIM_ROOT}/scripts/uni_sim_trials ${UNI_NAV_SIM_ROOT}/scripts/sim_trial_supervisor.py
                       ${UNI_NAV_SIM_ROOT}/scripts/scripted_waypoints.py

@@ -3,14 +3,19 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <dirent.h>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
+#include "uni_nav/mcap/io.h"
 #include "uni_nav/phone/jpeg.h"
 #include "uni_nav/recording/reader.h"
 
@@ -521,8 +526,8 @@ Status auditRecording(const std::string& path, const AuditOptions& o, AuditRepor
     r->notes.push_back(std::to_string(fallback) + " window(s) outside the " + series_name +
                        " heights: integrated from the IMU there");
   if (!o.thumbnails_dir.empty()) {
-    std::string base = path.substr(path.find_last_of('/') + 1);
-    if (base.size() > 5 && base.compare(base.size() - 5, 5, ".mcap") == 0) base = base.substr(0, base.size() - 5);
+    const std::string stem = defaultOutputPrefix(path);
+    const std::string base = stem.substr(stem.find_last_of('/') + 1);
     for (Candidate& c : r->candidates) {
       const std::string name = base + "_" + std::to_string(c.index) + "_" + c.type + "_" + c.direction + ".jpg";
       const Status ts = writeThumbnail(rr, c, o.thumbnails_dir, o.thumbnail_width, name);
@@ -531,6 +536,37 @@ Status auditRecording(const std::string& path, const AuditOptions& o, AuditRepor
     }
   }
   return Status::ok();
+}
+
+std::string defaultOutputPrefix(const std::string& recording) {
+  const std::string ext = ".mcap";
+  if (recording.size() > ext.size() && recording.compare(recording.size() - ext.size(), ext.size(), ext) == 0)
+    return recording.substr(0, recording.size() - ext.size());
+  return recording;
+}
+
+Status writeAuditFiles(const std::string& prefix, const AuditOptions& options, const AuditReport& report,
+                       std::string* json_text) {
+  const std::string text = report.toJson(options).dump(1) + "\n";
+  Status s = mcap::writeFile(prefix + ".audit.json", text);
+  if (s) s = mcap::writeFile(prefix + ".audit.md", report.toMarkdown());
+  if (s && json_text) *json_text = text;
+  return s;
+}
+
+AuditFilesResult auditToFiles(const std::string& recording, const std::string& prefix, const AuditOptions& options,
+                              AuditReport* report) {
+  AuditFilesResult r;
+  if (!options.thumbnails_dir.empty() && ::mkdir(options.thumbnails_dir.c_str(), 0755) != 0 && errno != EEXIST) {
+    r.status = Status(StatusCode::kIoError, "cannot create " + options.thumbnails_dir + ": " + std::strerror(errno));
+    r.output_failed = true;
+    return r;
+  }
+  r.status = auditRecording(recording, options, report);
+  if (!r.status) return r;
+  r.status = writeAuditFiles(prefix, options, *report, &r.json_text);
+  r.output_failed = !r.status;
+  return r;
 }
 
 }  // namespace audit

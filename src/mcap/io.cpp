@@ -130,5 +130,18 @@ Status FileSink::finish() {
   return Status::ok();
 }
 
+Status writeFile(const std::string& path, const std::string& bytes) {
+  std::unique_ptr<FileSink> sink;
+  Status s = FileSink::open(path, &sink);
+  if (s) s = sink->write(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+  if (s) s = sink->finish();
+  if (!s && sink) {
+    const std::string partial = sink->partialPath();
+    sink.reset();
+    ::unlink(partial.c_str());
+  }
+  return s;
+}
+
 }  // namespace mcap
 }  // namespace uni_nav

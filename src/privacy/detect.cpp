@@ -129,6 +129,49 @@ Status makeCascadeDetector(ObjectClass cls, const CascadeOptions& options, std::
   return Status::ok();
 }
 
+CascadeOptions DetectorSetOptions::defaultCascade(ObjectClass cls) {
+  CascadeOptions o;
+  o.file = cls == ObjectClass::kFace ? kDefaultFaceCascade : kDefaultPlateCascade;
+  if (cls == ObjectClass::kLicensePlate) o.min_neighbors = 3;
+  return o;
+}
+
+Status DetectorSetOptions::validate() const {
+  if (!faces && !plates) return Status(StatusCode::kInvalidArgument, "no class to detect (faces and plates both off)");
+  std::vector<std::string> p;
+  auto check = [&](bool on, const EgoBlurOptions& eb, const CascadeOptions& cc) {
+    if (!on) return;
+    const Status s = eb.model_file.empty() ? cc.validate() : eb.validate();
+    if (!s) p.push_back(s.message);
+  };
+  check(faces, face_egoblur, face_cascade);
+  check(plates, plate_egoblur, plate_cascade);
+  if (p.empty()) return Status::ok();
+  std::string text = p[0];
+  for (size_t k = 1; k < p.size(); ++k) text += "\n" + p[k];
+  return Status(StatusCode::kInvalidArgument, text);
+}
+
+Status makeDetectors(const DetectorSetOptions& options, std::vector<std::unique_ptr<Detector>>* out) {
+  out->clear();
+  Status s = options.validate();
+  if (!s) return s;
+  auto make = [&](ObjectClass cls, const EgoBlurOptions& eb, const CascadeOptions& cc) {
+    std::unique_ptr<Detector> d;
+    Status ds = eb.model_file.empty() ? makeCascadeDetector(cls, cc, &d) : makeEgoBlurDetector(cls, eb, &d);
+    if (!ds) {
+      ds.message = std::string(className(cls)) + " detector: " + ds.message;
+      return ds;
+    }
+    out->push_back(std::move(d));
+    return Status::ok();
+  };
+  if (options.faces) s = make(ObjectClass::kFace, options.face_egoblur, options.face_cascade);
+  if (s && options.plates) s = make(ObjectClass::kLicensePlate, options.plate_egoblur, options.plate_cascade);
+  if (!s) out->clear();
+  return s;
+}
+
 Status EgoBlurOptions::validate() const {
   std::vector<std::string> p;
   if (model_file.empty()) p.push_back("no model file");

@@ -1,20 +1,21 @@
 // uni_anonymize: blurs faces and license plates in the RGB stream of a phone recording (MCAP); everything else is
-// copied unchanged. `uni_anonymize --help`; docs/anonymization.md. The work is in uni_nav_privacy (anonymize.h).
+// copied unchanged. `uni_anonymize --help`; docs/anonymization.md. The work is in uni_nav_privacy (anonymize.h,
+// detect.h: makeDetectors); this file parses the arguments.
 #include <cstdio>
-#include <cstdlib>
-#include <fstream>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "uni_nav/cli.h"
+#include "uni_nav/mcap/io.h"
 #include "uni_nav/privacy/anonymize.h"
 #include "uni_nav/recording/profile.h"
 
+namespace cli = uni_nav::cli;
 namespace pv = uni_nav::privacy;
 
 namespace {
-
-constexpr int kExitOk = 0, kExitFailure = 1, kExitBadInput = 2, kExitUsage = 64;
 
 const char* kUsage = R"(uni_anonymize: blurs faces and license plates in a phone recording's RGB stream
 
@@ -64,131 +65,61 @@ output:
 Exit status: 0 ok, 1 failure, 2 unreadable input (recording, profile, model or cascade), 64 usage.
 )";
 
-int usage(const std::string& error) {
-  std::fprintf(stderr, "uni_anonymize: %s\n(see uni_anonymize --help)\n", error.c_str());
-  return kExitUsage;
-}
-
-bool parseDouble(const std::string& s, double* out) {
-  char* end = nullptr;
-  *out = std::strtod(s.c_str(), &end);
-  return !s.empty() && *end == '\0';
-}
-
-bool parseInt(const std::string& s, long long* out) {
-  char* end = nullptr;
-  *out = std::strtoll(s.c_str(), &end, 10);
-  return !s.empty() && *end == '\0';
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   pv::AnonymizeOptions o;
-  pv::EgoBlurOptions face_eb, lp_eb;
-  pv::CascadeOptions face_cc, plate_cc;
-  face_cc.file = pv::kDefaultFaceCascade;
-  plate_cc.file = pv::kDefaultPlateCascade;
-  plate_cc.min_neighbors = 3;
-  bool faces = true, plates = true, quiet = false;
-  std::string report_path, profile_path;
-  std::vector<std::string> positional;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](std::string* v) {
-      if (i + 1 >= argc) return false;
-      *v = argv[++i];
-      return true;
-    };
-    std::string v;
-    double d = 0;
-    long long n = 0;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return kExitOk;
-    } else if (a == "--no-faces") {
-      faces = false;
-    } else if (a == "--no-plates") {
-      plates = false;
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "--face-model" || a == "--lp-model" || a == "--face-cascade" || a == "--plate-cascade" ||
-               a == "--preview" || a == "--report" || a == "--profile" || a == "--compression" || a == "--blur") {
-      if (!value(&v) || v.empty()) return usage(a + " needs a value");
-      if (a == "--face-model") face_eb.model_file = v;
-      if (a == "--lp-model") lp_eb.model_file = v;
-      if (a == "--face-cascade") face_cc.file = v;
-      if (a == "--plate-cascade") plate_cc.file = v;
-      if (a == "--preview") o.preview_dir = v;
-      if (a == "--report") report_path = v;
-      if (a == "--profile") profile_path = v;
-      if (a == "--compression") o.compression = v;
-      if (a == "--blur") {
-        if (v != "ellipse" && v != "box") return usage("--blur needs 'ellipse' or 'box'");
-        o.blur.ellipse = v == "ellipse";
-      }
-    } else if (a == "--face-threshold" || a == "--lp-threshold" || a == "--nms-iou" || a == "--margin" ||
-               a == "--blur-strength") {
-      if (!value(&v) || !parseDouble(v, &d)) return usage(a + " needs a number");
-      if (a == "--face-threshold") face_eb.score_threshold = static_cast<float>(d);
-      if (a == "--lp-threshold") lp_eb.score_threshold = static_cast<float>(d);
-      if (a == "--nms-iou") face_eb.nms_iou = lp_eb.nms_iou = static_cast<float>(d);
-      if (a == "--margin") o.track.margin = d;
-      if (a == "--blur-strength") o.blur.strength = d;
-    } else if (a == "--egoblur-scale" || a == "--threads" || a == "--cascade-scale" || a == "--cascade-neighbors" ||
-               a == "--cascade-min-size" || a == "--detect-every" || a == "--margin-px" || a == "--hold" ||
-               a == "--max-gap" || a == "--quality" || a == "--preview-frames") {
-      if (!value(&v) || !parseInt(v, &n) || n < -1000000 || n > 1000000) return usage(a + " needs an integer");
-      const int k = static_cast<int>(n);
-      if (a == "--egoblur-scale") face_eb.scale_denom = lp_eb.scale_denom = k;
-      if (a == "--threads") face_eb.threads = lp_eb.threads = k;
-      if (a == "--cascade-scale") face_cc.scale_denom = plate_cc.scale_denom = k;
-      if (a == "--cascade-neighbors") face_cc.min_neighbors = plate_cc.min_neighbors = k;
-      if (a == "--cascade-min-size") face_cc.min_size_px = plate_cc.min_size_px = k;
-      if (a == "--detect-every") o.detect_every = k;
-      if (a == "--margin-px") o.track.margin_px = k;
-      if (a == "--hold") o.track.hold_frames = k;
-      if (a == "--max-gap") o.track.max_gap_frames = k;
-      if (a == "--quality") {
-        if (k < 1 || k > 100) return usage("--quality needs 1..100");
-        o.encode.quality = k;
-      }
-      if (a == "--preview-frames") o.preview_frames = k;
-    } else if (!a.empty() && a[0] == '-') {
-      return usage("unknown option '" + a + "'");
-    } else {
-      positional.push_back(a);
-    }
-  }
-  if (positional.size() != 2) return usage("needs IN.mcap and OUT.mcap");
-  if (!faces && !plates) return usage("--no-faces and --no-plates leave nothing to detect");
+  pv::DetectorSetOptions d;
+  std::string in, out, report_path, profile_path, blur = "ellipse";
+  double face_threshold = d.face_egoblur.score_threshold, lp_threshold = d.plate_egoblur.score_threshold;
+  double nms_iou = d.face_egoblur.nms_iou;
+  int egoblur_scale = d.face_egoblur.scale_denom, threads = d.face_egoblur.threads;
+  int cascade_scale = d.face_cascade.scale_denom, cascade_min_size = d.face_cascade.min_size_px;
+  const int unset = std::numeric_limits<int>::min();
+  int cascade_neighbors = unset;  // each class's default (faces 4, plates 3) unless given
+  int quality = unset;            // the source's tables unless given
+  bool quiet = false;
+  cli::Args args("uni_anonymize", kUsage);
+  args.positional("IN.mcap", &in).positional("OUT.mcap", &out);
+  args.option("--face-model", &d.face_egoblur.model_file).option("--lp-model", &d.plate_egoblur.model_file);
+  args.option("--face-threshold", &face_threshold).option("--lp-threshold", &lp_threshold);
+  args.option("--nms-iou", &nms_iou).option("--egoblur-scale", &egoblur_scale).option("--threads", &threads);
+  args.option("--face-cascade", &d.face_cascade.file).option("--plate-cascade", &d.plate_cascade.file);
+  args.option("--cascade-scale", &cascade_scale).option("--cascade-neighbors", &cascade_neighbors);
+  args.option("--cascade-min-size", &cascade_min_size);
+  args.flag("--no-faces", &d.faces, false).flag("--no-plates", &d.plates, false);
+  args.option("--detect-every", &o.detect_every).option("--margin", &o.track.margin);
+  args.option("--margin-px", &o.track.margin_px).option("--hold", &o.track.hold_frames);
+  args.option("--max-gap", &o.track.max_gap_frames).option("--blur", &blur).option("--blur-strength", &o.blur.strength);
+  args.option("--quality", &quality).option("--preview", &o.preview_dir).option("--preview-frames", &o.preview_frames);
+  args.option("--report", &report_path).option("--compression", &o.compression).option("--profile", &profile_path);
+  args.flag("--quiet", &quiet);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (blur != "ellipse" && blur != "box") return args.usage("--blur needs 'ellipse' or 'box'");
+  o.blur.ellipse = blur == "ellipse";
+  if (quality != unset && (quality < 1 || quality > 100)) return args.usage("--quality needs 1..100");
+  if (quality != unset) o.encode.quality = quality;
+  d.face_egoblur.score_threshold = static_cast<float>(face_threshold);
+  d.plate_egoblur.score_threshold = static_cast<float>(lp_threshold);
+  d.face_egoblur.nms_iou = d.plate_egoblur.nms_iou = static_cast<float>(nms_iou);
+  d.face_egoblur.scale_denom = d.plate_egoblur.scale_denom = egoblur_scale;
+  d.face_egoblur.threads = d.plate_egoblur.threads = threads;
+  d.face_cascade.scale_denom = d.plate_cascade.scale_denom = cascade_scale;
+  d.face_cascade.min_size_px = d.plate_cascade.min_size_px = cascade_min_size;
+  if (cascade_neighbors != unset) d.face_cascade.min_neighbors = d.plate_cascade.min_neighbors = cascade_neighbors;
   // Options first (usage), then the files (bad input).
   pv::Status valid = o.validate();
-  if (valid) valid = faces ? (face_eb.model_file.empty() ? face_cc.validate() : face_eb.validate()) : valid;
-  if (valid) valid = plates ? (lp_eb.model_file.empty() ? plate_cc.validate() : lp_eb.validate()) : valid;
-  if (!valid) return usage(valid.message);
+  if (valid) valid = d.validate();
+  if (!valid) return args.usage(valid.message);
   if (!profile_path.empty()) {
     const pv::Status s = uni_nav::recording::loadProfile(profile_path, &o.profile);
-    if (!s) {
-      std::fprintf(stderr, "uni_anonymize: %s\n", s.describe().c_str());
-      return kExitBadInput;
-    }
+    if (!s) return args.fail(cli::kBadInput, s.describe());
   }
   std::vector<std::unique_ptr<pv::Detector>> owned;
-  auto make = [&](pv::ObjectClass cls, const pv::EgoBlurOptions& eb, const pv::CascadeOptions& cc) {
-    std::unique_ptr<pv::Detector> d;
-    const pv::Status s = eb.model_file.empty() ? pv::makeCascadeDetector(cls, cc, &d) : pv::makeEgoBlurDetector(cls, eb, &d);
-    if (!s) {
-      std::fprintf(stderr, "uni_anonymize: %s detector: %s\n", pv::className(cls), s.describe().c_str());
-      return false;
-    }
-    owned.push_back(std::move(d));
-    return true;
-  };
-  if (faces && !make(pv::ObjectClass::kFace, face_eb, face_cc)) return kExitBadInput;
-  if (plates && !make(pv::ObjectClass::kLicensePlate, lp_eb, plate_cc)) return kExitBadInput;
+  const pv::Status made = pv::makeDetectors(d, &owned);
+  if (!made) return args.fail(cli::kBadInput, made.describe());
   std::vector<pv::Detector*> detectors;
-  for (auto& d : owned) detectors.push_back(d.get());
+  for (auto& det : owned) detectors.push_back(det.get());
 
   auto progress = [&](uint64_t done, uint64_t total) {
     if (quiet || done % 300 != 1) return;
@@ -196,31 +127,24 @@ int main(int argc, char** argv) {
                  static_cast<unsigned long long>(total));
   };
   pv::AnonymizeReport r;
-  const pv::Status s = pv::anonymizeRecording(positional[0], positional[1], o, detectors, &r, progress);
+  const pv::Status s = pv::anonymizeRecording(in, out, o, detectors, &r, progress);
   if (!s) {
-    std::fprintf(stderr, "uni_anonymize: %s\n", s.describe(positional[0]).c_str());
     const bool bad_input = s.code == pv::StatusCode::kIoError || s.code == pv::StatusCode::kNotMcap ||
                            (s.code == pv::StatusCode::kInvalidArgument && r.rgb_topic.empty());
-    return bad_input ? kExitBadInput : kExitFailure;
+    return args.fail(bad_input ? cli::kBadInput : cli::kFailure, s.describe(in));
   }
   if (!report_path.empty()) {
-    const std::string partial = report_path + ".partial";
-    std::ofstream f(partial);
-    f << r.toJson().dump(1) << "\n";
-    f.close();
-    if (!f || std::rename(partial.c_str(), report_path.c_str()) != 0) {
-      std::fprintf(stderr, "uni_anonymize: cannot write %s\n", report_path.c_str());
-      return kExitFailure;
-    }
+    const pv::Status ws = uni_nav::mcap::writeFile(report_path, r.toJson().dump(1) + "\n");
+    if (!ws) return args.fail(cli::kFailure, ws.describe());
   }
-  for (const pv::Status& p : r.problems) std::fprintf(stderr, "uni_anonymize: problem: %s\n", p.describe(positional[0]).c_str());
+  for (const pv::Status& p : r.problems) std::fprintf(stderr, "uni_anonymize: problem: %s\n", p.describe(in).c_str());
   if (!quiet) {
     const auto& f = r.classes["face"];
     const auto& p = r.classes["license_plate"];
     std::fprintf(stderr,
                  "uni_anonymize: %s -> %s: %llu RGB frames, %.1f %% with a detection (faces %llu frames, plates %llu); "
                  "%llu blurred and re-encoded (%s; source ~IJG %d), %llu unchanged, %llu dropped; %.1f s, %.1f frames/s\n",
-                 positional[0].c_str(), positional[1].c_str(), static_cast<unsigned long long>(r.rgb_frames),
+                 in.c_str(), out.c_str(), static_cast<unsigned long long>(r.rgb_frames),
                  100.0 * r.shareWithDetection(), static_cast<unsigned long long>(f.frames_with_detection),
                  static_cast<unsigned long long>(p.frames_with_detection),
                  static_cast<unsigned long long>(r.frames_reencoded), r.output_quality.c_str(), r.source_quality,
@@ -228,5 +152,5 @@ int main(int argc, char** argv) {
                  r.seconds, r.framesPerSecond());
     if (!r.preview_png.empty()) std::fprintf(stderr, "uni_anonymize: contact sheet %s\n", r.preview_png.c_str());
   }
-  return kExitOk;
+  return cli::kOk;
 }

@@ -1,27 +1,19 @@
 // uni_sim_view: the synthetic street seen from a pose (uni_nav/synth/view.h): goal images for the simulated trials
 // (a rollator's camera beyond a feature), a look at the street, and the sim camera's render benchmark.
-// `uni_sim_view --help`.
-#include <time.h>
-
-#include <opencv2/imgcodecs.hpp>
-
-#include <algorithm>
-#include <cmath>
+// `uni_sim_view --help`. The work is in uni_nav_synth (view_job.h); this file parses the arguments.
 #include <cstdio>
-#include <cstdlib>
-#include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
-#include "uni_nav/chain_latency.h"
-#include "uni_nav/synth/street_terrain.h"
-#include "uni_nav/synth/view.h"
+#include "uni_nav/cli.h"
+#include "uni_nav/percentile.h"
+#include "uni_nav/synth/view_job.h"
 
 namespace {
 
+namespace cli = uni_nav::cli;
 namespace synth = uni_nav::synth;
-
-constexpr int kExitOk = 0, kExitFailure = 1, kExitUsage = 64;
 
 const char* kUsage = R"(uni_sim_view: render the synthetic street (uni_synth's scene and renderer) from a pose
 
@@ -52,153 +44,51 @@ options:
 Exit status: 0 ok, 1 failure (the image could not be written), 64 usage.
 )";
 
-int usage(const std::string& error) {
-  std::fprintf(stderr, "uni_sim_view: %s\n(see uni_sim_view --help)\n", error.c_str());
-  return kExitUsage;
-}
-
-bool parseList(const std::string& s, size_t n, std::vector<double>* out) {
-  out->clear();
-  size_t pos = 0;
-  while (pos <= s.size()) {
-    const size_t comma = s.find(',', pos);
-    const std::string item = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
-    char* end = nullptr;
-    const double v = std::strtod(item.c_str(), &end);
-    if (item.empty() || end == item.c_str() || *end != '\0' || !std::isfinite(v)) return false;
-    out->push_back(v);
-    if (comma == std::string::npos) break;
-    pos = comma + 1;
-  }
-  return out->size() == n;
-}
-
-int64_t nowNs(clockid_t clock) {
-  timespec ts;
-  ::clock_gettime(clock, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  synth::ViewOptions vo;
-  synth::CameraMount mount;
-  std::vector<double> base;
-  std::string out;
-  double bench = 0;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&](std::string* v) {
-      if (i + 1 >= argc) return false;
-      *v = argv[++i];
-      return true;
-    };
-    std::string v;
-    std::vector<double> list;
-    char* end = nullptr;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return kExitOk;
-    } else if (a == "--base") {
-      if (!next(&v) || !parseList(v, 3, &base)) return usage("--base needs X,Y,YAW");
-    } else if (a == "--mount") {
-      if (!next(&v)) return usage("--mount needs a value");
-      if (v == "wheelchair") {
-        mount = synth::CameraMount();
-      } else if (v == "rollator") {
-        mount = synth::CameraMount{0.42, 0.0, 0.40, 0.0, 0.14, 0.0};
-      } else if (parseList(v, 6, &list)) {
-        mount = synth::CameraMount{list[0], list[1], list[2], list[3], list[4], list[5]};
-      } else {
-        return usage("--mount needs X,Y,Z,ROLL,PITCH,YAW, wheelchair or rollator");
-      }
-    } else if (a == "--seed") {
-      if (!next(&v)) return usage("--seed needs a value");
-      const long long s = std::strtoll(v.c_str(), &end, 10);
-      if (end == v.c_str() || *end != '\0' || s < 0) return usage("bad --seed " + v);
-      vo.seed = static_cast<uint64_t>(s);
-    } else if (a == "--size") {
-      int w = 0, h = 0;
-      if (!next(&v) || std::sscanf(v.c_str(), "%dx%d", &w, &h) != 2) return usage("--size needs WxH");
-      vo.width = w;
-      vo.height = h;
-    } else if (a == "--render-scale") {
-      if (!next(&v)) return usage("--render-scale needs a value");
-      vo.render_scale = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0') return usage("bad --render-scale " + v);
-    } else if (a == "--jpeg-quality") {
-      if (!next(&v)) return usage("--jpeg-quality needs a value");
-      vo.jpeg_quality = static_cast<int>(std::strtol(v.c_str(), &end, 10));
-      if (end == v.c_str() || *end != '\0') return usage("bad --jpeg-quality " + v);
-    } else if (a == "--out") {
-      if (!next(&out)) return usage("--out needs a file");
-    } else if (a == "--bench") {
-      if (!next(&v)) return usage("--bench needs a frame count");
-      bench = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(bench >= 1) || bench != std::floor(bench))
-        return usage("--bench needs a whole number of frames >= 1");
-    } else {
-      return usage("unknown argument " + a);
-    }
-  }
-  if (base.empty()) return usage("--base is required");
-  if (out.empty() == (bench == 0)) return usage("give either --out or --bench");
-  const auto vs = vo.validate();
-  if (!vs) return usage(vs.message);
-  vo.street_length = std::max(vo.street_length, base[0] + 100.0);
-  synth::StreetView view(vo);
-  const synth::StreetTerrain terrain(view.scene());
-  auto cameraAt = [&](double x, double y, double yaw) {
-    return synth::cameraPose(synth::basePose(x, y, terrain.at(x, y).z, 0.0, 0.0, yaw), mount);
-  };
-  cv::Mat bgr;
-  if (bench > 0) {
-    std::vector<double> render_ms, encode_ms, cpu_ms;
-    std::vector<uint8_t> jpeg;
-    const double period = 0.1;  // a frame every 0.1 s of the drive (10 Hz) at 1 m/s
-    for (int k = 0; k < static_cast<int>(bench); ++k) {
-      const double d = k * period;
-      const Eigen::Isometry3d pose =
-          cameraAt(base[0] + d * std::cos(base[2]), base[1] + d * std::sin(base[2]), base[2]);
-      const int64_t c0 = nowNs(CLOCK_PROCESS_CPUTIME_ID), t0 = nowNs(CLOCK_MONOTONIC);
-      view.render(pose, &bgr);
-      const int64_t t1 = nowNs(CLOCK_MONOTONIC);
-      view.encodeJpeg(bgr, &jpeg);
-      const int64_t t2 = nowNs(CLOCK_MONOTONIC), c1 = nowNs(CLOCK_PROCESS_CPUTIME_ID);
-      render_ms.push_back((t1 - t0) * 1e-6);
-      encode_ms.push_back((t2 - t1) * 1e-6);
-      cpu_ms.push_back((c1 - c0) * 1e-6);
-    }
-    const double r = uni_nav::percentile(render_ms, 0.5), e = uni_nav::percentile(encode_ms, 0.5);
-    const double c = uni_nav::percentile(cpu_ms, 0.5);
-    const synth::Intrinsics& K = view.intrinsics();
-    std::printf("uni_sim_view bench: %d frames %dx%d (cast at %.2f: %dx%d), JPEG q%d\n", static_cast<int>(bench),
-                K.width, K.height, vo.render_scale, synth::renderIntrinsics(K, vo.render_scale).width,
-                synth::renderIntrinsics(K, vo.render_scale).height, vo.jpeg_quality);
+  synth::ViewJob job;
+  std::string base, mount, size, out;
+  int64_t seed = static_cast<int64_t>(job.view.seed);
+  const int unset = std::numeric_limits<int>::min();
+  int bench = unset;
+  cli::Args args("uni_sim_view", kUsage);
+  args.option("--base", &base).option("--mount", &mount).option("--seed", &seed).option("--size", &size);
+  args.option("--render-scale", &job.view.render_scale).option("--jpeg-quality", &job.view.jpeg_quality);
+  args.option("--out", &out).option("--bench", &bench);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  std::vector<double> pose;
+  if (base.empty()) return args.usage("--base is required");
+  if (!synth::parseNumbers(base, 3, &pose)) return args.usage("--base needs X,Y,YAW");
+  job.x = pose[0];
+  job.y = pose[1];
+  job.yaw = pose[2];
+  if (!mount.empty() && !synth::parseCameraMount(mount, &job.mount))
+    return args.usage("--mount needs X,Y,Z,ROLL,PITCH,YAW, wheelchair or rollator");
+  if (seed < 0) return args.usage("bad --seed " + std::to_string(seed));
+  job.view.seed = static_cast<uint64_t>(seed);
+  if (!size.empty() && std::sscanf(size.c_str(), "%dx%d", &job.view.width, &job.view.height) != 2)
+    return args.usage("--size needs WxH");
+  const bool benching = bench != unset;
+  if (benching && bench < 1) return args.usage("--bench needs a whole number of frames >= 1");
+  if (out.empty() == !benching) return args.usage("give either --out or --bench");
+  const auto valid = job.validate();
+  if (!valid) return args.usage(valid.message);
+
+  if (benching) {
+    synth::ViewBench b;
+    const auto s = synth::benchView(job, bench, &b);
+    if (!s) return args.fail(cli::kFailure, s.describe());
+    const double r = uni_nav::percentile(b.render_ms, 0.5), e = uni_nav::percentile(b.encode_ms, 0.5);
+    const double c = uni_nav::percentile(b.cpu_ms, 0.5);
+    std::printf("uni_sim_view bench: %d frames %dx%d (cast at %.2f: %dx%d), JPEG q%d\n", bench, b.K.width, b.K.height,
+                job.view.render_scale, b.K_render.width, b.K_render.height, job.view.jpeg_quality);
     std::printf("  render p50 %.2f ms (p90 %.2f), encode p50 %.2f ms, CPU p50 %.2f ms/frame -> %.1f frames/s on one "
                 "core\n",
-                r, uni_nav::percentile(render_ms, 0.9), e, c, c > 0 ? 1000.0 / c : 0.0);
-    return kExitOk;
+                r, uni_nav::percentile(b.render_ms, 0.9), e, c, c > 0 ? 1000.0 / c : 0.0);
+    return cli::kOk;
   }
-  view.render(cameraAt(base[0], base[1], base[2]), &bgr);
-  const bool jpg = out.size() > 4 && (out.substr(out.size() - 4) == ".jpg" || out.substr(out.size() - 5) == ".jpeg");
-  std::vector<uint8_t> bytes;
-  const bool encoded =
-      jpg ? view.encodeJpeg(bgr, &bytes) : cv::imencode(".png", bgr, bytes);
-  const std::string partial = out + ".partial";
-  {
-    std::ofstream f(partial, std::ios::binary);
-    if (encoded) f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    if (!encoded || !f) {
-      std::fprintf(stderr, "uni_sim_view: %s: cannot write the image\n", partial.c_str());
-      std::remove(partial.c_str());
-      return kExitFailure;
-    }
-  }
-  if (std::rename(partial.c_str(), out.c_str()) != 0) {
-    std::fprintf(stderr, "uni_sim_view: cannot rename %s to %s\n", partial.c_str(), out.c_str());
-    return kExitFailure;
-  }
-  return kExitOk;
+  const auto s = synth::writeViewImage(job, out);
+  if (!s) return args.fail(cli::kFailure, s.describe());
+  return cli::kOk;
 }

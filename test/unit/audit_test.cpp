@@ -2,6 +2,7 @@
 // acceleration, height by double integration, impulses, the depth step profile on analytically ray-cast depth images
 // (a step down, a step up, flat ground, a 1:12 ramp), the stair and curb detectors, trajectory files.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <limits>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 #include <vector>
@@ -274,4 +276,43 @@ TEST(Options, ValidateListsProblems) {
   EXPECT_NE(s.message.find("min height"), std::string::npos);
   EXPECT_NE(s.message.find("min step"), std::string::npos);
   EXPECT_NE(s.message.find("trajectory"), std::string::npos);
+}
+
+TEST(Files, ReportFilesAndDefaultPrefix) {
+  EXPECT_EQ(au::defaultOutputPrefix("/d/rec.mcap"), "/d/rec");
+  EXPECT_EQ(au::defaultOutputPrefix("rec"), "rec");
+  EXPECT_EQ(au::defaultOutputPrefix(".mcap"), ".mcap");
+  au::AuditOptions o;
+  au::AuditReport r;
+  r.recording = "rec.mcap";
+  r.height_source = "imu";
+  au::Candidate c;
+  c.index = 1;
+  c.type = "curb";
+  c.direction = "up";
+  c.t_key = 3.5;
+  r.candidates.push_back(c);
+  const std::string prefix = ::testing::TempDir() + "/audit_files_" + std::to_string(::getpid());
+  std::string json_text;
+  ASSERT_TRUE(au::writeAuditFiles(prefix, o, r, &json_text).isOk());
+  auto read = [](const std::string& path) {
+    std::ifstream f(path);
+    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(read(prefix + ".audit.json"), r.toJson(o).dump(1) + "\n");
+  EXPECT_EQ(json_text, read(prefix + ".audit.json"));
+  EXPECT_EQ(read(prefix + ".audit.md"), r.toMarkdown());
+  EXPECT_NE(json_text.find("curb"), std::string::npos);
+  std::remove((prefix + ".audit.json").c_str());
+  std::remove((prefix + ".audit.md").c_str());
+  // Unwritable: kIoError; a recording that does not exist: its status, and no report files.
+  EXPECT_EQ(au::writeAuditFiles(prefix + "_none/x", o, r).code, au::StatusCode::kIoError);
+  au::AuditFilesResult f = au::auditToFiles(prefix + "_missing.mcap", prefix, o, &r);
+  EXPECT_EQ(f.status.code, au::StatusCode::kIoError);
+  EXPECT_FALSE(f.output_failed);  // the input's fault
+  EXPECT_FALSE(std::ifstream(prefix + ".audit.json").good());
+  o.thumbnails_dir = prefix + "_none/thumbs";  // its parent does not exist
+  f = au::auditToFiles(prefix + "_missing.mcap", prefix, o, &r);
+  EXPECT_EQ(f.status.code, au::StatusCode::kIoError);
+  EXPECT_TRUE(f.output_failed);
 }

@@ -1,6 +1,9 @@
 // Writer -> reader round trips, recovery of damaged files and bounds on lying length fields.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <cstring>
 #include <random>
@@ -8,6 +11,7 @@
 
 #include "uni_nav/mcap/compression.h"
 #include "uni_nav/mcap/reader.h"
+#include "uni_nav/mcap/tools.h"
 #include "uni_nav/mcap/wire.h"
 #include "uni_nav/mcap/writer.h"
 
@@ -321,6 +325,51 @@ TEST(Writer, UnclosedFileNeverAppearsUnderItsFinalName) {
   EXPECT_NE(f, nullptr);
   if (f) std::fclose(f);
   std::remove((path + ".partial").c_str());
+}
+
+bool exists(const std::string& path) {
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (f) std::fclose(f);
+  return f != nullptr;
+}
+
+TEST(WriteFile, WholeFileUnderItsNameOnlyWhenComplete) {
+  const std::string path = tempPath("uni_nav_write_file.txt");
+  ASSERT_TRUE(writeFile(path, std::string("one\0two", 7)).isOk());
+  EXPECT_FALSE(exists(path + ".partial"));
+  FILE* f = std::fopen(path.c_str(), "rb");
+  ASSERT_NE(f, nullptr);
+  char buf[16];
+  const size_t n = std::fread(buf, 1, sizeof(buf), f);
+  std::fclose(f);
+  EXPECT_EQ(std::string(buf, n), std::string("one\0two", 7));
+  std::remove(path.c_str());
+  // A folder that does not exist: kIoError naming the file, nothing left behind.
+  const std::string bad = tempPath("no_such_folder") + "/x.txt";
+  const Status s = writeFile(bad, "x");
+  EXPECT_EQ(s.code, StatusCode::kIoError);
+  EXPECT_NE(s.message.find("x.txt"), std::string::npos) << s.message;
+  EXPECT_FALSE(exists(bad + ".partial"));
+  // A name that cannot be renamed to (a folder there): the .partial is removed.
+  const std::string dir = tempPath("uni_nav_write_file_dir");
+  ASSERT_EQ(::mkdir(dir.c_str(), 0755) == 0 || errno == EEXIST, true);
+  EXPECT_FALSE(writeFile(dir, "x").isOk());
+  EXPECT_FALSE(exists(dir + ".partial"));
+  ::rmdir(dir.c_str());
+}
+
+TEST(ToolArguments, TimesAndTopicLists) {
+  Timestamp t = 0;
+  EXPECT_TRUE(parseTimeArgument("1.5", &t));
+  EXPECT_EQ(t, 1500000000u);
+  EXPECT_TRUE(parseTimeArgument("1700000000.25", &t));
+  EXPECT_NEAR(static_cast<double>(t), 1700000000250000000.0, 512.0);  // seconds as a double: 256 ns steps here
+  EXPECT_TRUE(parseTimeArgument("42ns", &t));
+  EXPECT_EQ(t, 42u);
+  for (const char* bad : {"", "ns", "-1", "x", "1.5s", "12xns", "inf", "nan"})
+    EXPECT_FALSE(parseTimeArgument(bad, &t)) << bad;
+  EXPECT_EQ(parseTopicList("/a,/b,,/a,"), (std::set<std::string>{"/a", "/b"}));
+  EXPECT_TRUE(parseTopicList("").empty());
 }
 
 TEST(Writer, UnchunkedFilesReadBack) {

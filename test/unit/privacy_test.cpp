@@ -318,6 +318,43 @@ TEST(Cascade, FindsTheFaceInARealPhotograph) {
   EXPECT_NE(s.message.find("/nonexistent/cascade.xml"), std::string::npos);
 }
 
+TEST(DetectorSet, EachClassWithItsChosenDetector) {
+  pv::DetectorSetOptions o;  // both classes, Debian's cascades; plates with min_neighbors 3
+  EXPECT_EQ(o.face_cascade.file, pv::kDefaultFaceCascade);
+  EXPECT_EQ(o.plate_cascade.file, pv::kDefaultPlateCascade);
+  EXPECT_EQ(o.face_cascade.min_neighbors, 4);
+  EXPECT_EQ(o.plate_cascade.min_neighbors, 3);
+  std::vector<std::unique_ptr<pv::Detector>> d;
+  ASSERT_TRUE(pv::makeDetectors(o, &d).isOk()) << "opencv-data installed?";
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0]->objectClass(), pv::ObjectClass::kFace);
+  EXPECT_EQ(d[1]->objectClass(), pv::ObjectClass::kLicensePlate);
+  EXPECT_EQ(d[1]->inputScaleDenom(), 2);
+  o.faces = false;
+  o.plate_cascade.scale_denom = 4;
+  ASSERT_TRUE(pv::makeDetectors(o, &d).isOk());
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0]->objectClass(), pv::ObjectClass::kLicensePlate);
+  EXPECT_EQ(d[0]->inputScaleDenom(), 4);
+  // Nothing to detect; bad options of a chosen detector (not of one left out); a file that does not load.
+  o.plates = false;
+  EXPECT_EQ(o.validate().code, pv::StatusCode::kInvalidArgument);
+  o.plates = true;
+  o.face_cascade.scale_denom = 3;  // faces are off: not checked
+  EXPECT_TRUE(o.validate().isOk());
+  o.faces = true;
+  EXPECT_EQ(o.validate().code, pv::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(pv::makeDetectors(o, &d).isOk());
+  EXPECT_TRUE(d.empty());
+  o.face_cascade.scale_denom = 2;
+  o.plate_egoblur.model_file = "/nonexistent/lp.jit";  // plates by EgoBlur now: its file
+  const pv::Status s = pv::makeDetectors(o, &d);
+  EXPECT_FALSE(s.isOk());
+  EXPECT_NE(s.message.find("license_plate detector"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("/nonexistent/lp.jit"), std::string::npos) << s.message;
+  EXPECT_TRUE(d.empty());
+}
+
 // --- EgoBlur's signature (TorchScript test modules) --------------------------------------------------------------------
 
 TEST(EgoBlur, TensorLayoutBoxesNmsAndThreshold) {

@@ -7,8 +7,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -20,6 +22,7 @@
 #include "uni_nav/synth/route.h"
 #include "uni_nav/synth/street_terrain.h"
 #include "uni_nav/synth/view.h"
+#include "uni_nav/synth/view_job.h"
 
 namespace uni_nav {
 namespace synth {
@@ -177,6 +180,73 @@ TEST(StreetView, DrivingAtAFacadeShortensItsDepth) {
   const double moved = s.y - (-1.0);
   ASSERT_GT(moved, 0.4);
   EXPECT_NEAR(centreDepth(s), d0 - moved, 0.01);
+}
+
+// uni_sim_view's work (view_job.h): the image file holds the view StreetView renders from the camera on the base.
+TEST(ViewJob, WritesTheViewFromTheBaseOnTheStreet) {
+  ViewJob job;
+  job.view.width = 160;
+  job.view.height = 90;
+  job.x = 20.0;
+  job.y = -1.0;
+  job.yaw = 0.3;
+  ASSERT_TRUE(parseCameraMount("rollator", &job.mount));
+  EXPECT_DOUBLE_EQ(job.mount.z, 0.40);
+  EXPECT_DOUBLE_EQ(job.mount.pitch, 0.14);
+  const std::string dir = ::testing::TempDir() + "/view_job_" + std::to_string(::getpid());
+  const std::string png = dir + ".png", jpg = dir + ".jpg";
+  ASSERT_TRUE(writeViewImage(job, png).isOk());
+  ASSERT_TRUE(writeViewImage(job, jpg).isOk());
+  ViewOptions vo = job.view;
+  vo.street_length = std::max(vo.street_length, job.x + 100.0);
+  StreetView view(vo);
+  const StreetTerrain terrain(view.scene());
+  const Eigen::Isometry3d T = cameraOnStreet(terrain, job.mount, job.x, job.y, job.yaw);
+  EXPECT_NEAR(T.translation().z(), terrain.at(job.x, job.y).z + 0.40, 0.05);
+  cv::Mat expected;
+  view.render(T, &expected);
+  const cv::Mat got = cv::imread(png, cv::IMREAD_COLOR);
+  ASSERT_EQ(got.size(), expected.size());
+  EXPECT_EQ(cv::norm(got, expected, cv::NORM_INF), 0.0);  // PNG: lossless
+  const cv::Mat got_jpg = cv::imread(jpg, cv::IMREAD_COLOR);
+  ASSERT_EQ(got_jpg.size(), expected.size());
+  EXPECT_LT(cv::norm(got_jpg, expected, cv::NORM_L1) / expected.total(), 12.0);  // JPEG q85 of the same image
+  std::remove(png.c_str());
+  std::remove(jpg.c_str());
+  // Another pose gives another image; a folder that does not exist: kIoError and no .partial.
+  job.yaw = 1.5;
+  ASSERT_TRUE(writeViewImage(job, png).isOk());
+  EXPECT_GT(cv::norm(cv::imread(png, cv::IMREAD_COLOR), expected, cv::NORM_L1), 0.0);
+  std::remove(png.c_str());
+  EXPECT_EQ(writeViewImage(job, dir + "_none/x.png").code, mcap::StatusCode::kIoError);
+  EXPECT_FALSE(std::ifstream(dir + "_none/x.png.partial").good());
+  job.view.jpeg_quality = 0;
+  EXPECT_EQ(writeViewImage(job, png).code, mcap::StatusCode::kInvalidArgument);
+}
+
+TEST(ViewJob, BenchTimesEveryFrameAndParsesItsArguments) {
+  ViewJob job;
+  job.view.width = 96;
+  job.view.height = 54;
+  ViewBench b;
+  ASSERT_TRUE(benchView(job, 3, &b).isOk());
+  EXPECT_EQ(b.render_ms.size(), 3u);
+  EXPECT_EQ(b.encode_ms.size(), 3u);
+  EXPECT_EQ(b.cpu_ms.size(), 3u);
+  for (double ms : b.render_ms) EXPECT_GT(ms, 0.0);
+  EXPECT_EQ(b.K.width, 96);
+  EXPECT_EQ(b.K_render.width, renderIntrinsics(b.K, 0.5).width);
+  EXPECT_EQ(benchView(job, 0, &b).code, mcap::StatusCode::kInvalidArgument);
+  std::vector<double> v;
+  EXPECT_TRUE(parseNumbers("1,-2.5,3e-1", 3, &v));
+  EXPECT_EQ(v, (std::vector<double>{1.0, -2.5, 0.3}));
+  for (const char* bad : {"1,2", "1,2,3,4", "1,,3", "1,2,x", "1,2,inf", ""}) EXPECT_FALSE(parseNumbers(bad, 3, &v)) << bad;
+  CameraMount m;
+  ASSERT_TRUE(parseCameraMount("0.1,0.2,0.3,0.4,0.5,0.6", &m));
+  EXPECT_DOUBLE_EQ(m.yaw, 0.6);
+  ASSERT_TRUE(parseCameraMount("wheelchair", &m));
+  EXPECT_DOUBLE_EQ(m.z, 0.80);
+  EXPECT_FALSE(parseCameraMount("scooter", &m));
 }
 
 }  // namespace

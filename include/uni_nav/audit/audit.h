@@ -89,6 +89,24 @@ struct AuditReport {
 /// kIoError / kNotMcap: unreadable; kInvalidArgument: bad options, no IMU stream, unreadable trajectory.
 Status auditRecording(const std::string& path, const AuditOptions& options, AuditReport* report);
 
+/// REC without ".mcap": uni_audit's default output prefix.
+std::string defaultOutputPrefix(const std::string& recording);
+
+/// Writes PREFIX.audit.json (report.toJson(options), the text also in *json_text when given) and PREFIX.audit.md
+/// (toMarkdown()), each as .partial, renamed when complete. kIoError naming the file; no .partial left behind.
+Status writeAuditFiles(const std::string& prefix, const AuditOptions& options, const AuditReport& report,
+                       std::string* json_text = nullptr);
+
+struct AuditFilesResult {
+  Status status;               ///< the first step that failed
+  bool output_failed = false;  ///< that step wrote an output (the thumbnail folder, a report file): kIoError
+  std::string json_text;       ///< PREFIX.audit.json's text once written
+};
+/// What uni_audit does: creates options.thumbnails_dir when set, audits the recording (auditRecording: its codes)
+/// and writes the report files under `prefix` (writeAuditFiles).
+AuditFilesResult auditToFiles(const std::string& recording, const std::string& prefix, const AuditOptions& options,
+                              AuditReport* report);
+
 // --- The detectors on signals (what auditRecording runs; tests call them directly) ---------------------------------
 
 /// A height series: z (m, any origin) at times t (s), increasing.

@@ -90,6 +90,10 @@ class FileSink : public Sink {
   std::vector<uint8_t> buffer_;
 };
 
+/// A whole file at once through a FileSink: `path`.partial, renamed to `path` when complete; on a failure the
+/// .partial is removed and the Status names the file (kIoError).
+Status writeFile(const std::string& path, const std::string& bytes);
+
 class BufferSink : public Sink {
  public:
   Status write(const uint8_t* data, size_t size) override {

@@ -90,6 +90,24 @@ struct EgoBlurOptions {
 
 Status makeEgoBlurDetector(ObjectClass cls, const EgoBlurOptions& options, std::unique_ptr<Detector>* out);
 
+// --- The detectors of a run (uni_anonymize) ----------------------------------------------------------------------
+
+/// Which classes are detected and how: each class with EgoBlur when its model_file is set, else with its cascade.
+struct DetectorSetOptions {
+  bool faces = true, plates = true;
+  EgoBlurOptions face_egoblur, plate_egoblur;
+  CascadeOptions face_cascade = defaultCascade(ObjectClass::kFace);
+  CascadeOptions plate_cascade = defaultCascade(ObjectClass::kLicensePlate);
+
+  /// Debian's cascade for the class; plates with min_neighbors 3 (fewer, smaller hits than faces).
+  static CascadeOptions defaultCascade(ObjectClass cls);
+  Status validate() const;  ///< at least one class; the options of each class's chosen detector
+};
+
+/// The detectors of `options` (faces first), loaded: kInvalidArgument for invalid options, or the status of the
+/// detector that cannot be made (a model or cascade that does not load), its message naming the class.
+Status makeDetectors(const DetectorSetOptions& options, std::vector<std::unique_ptr<Detector>>* out);
+
 // --- Temporal consolidation ----------------------------------------------------------------------------------------
 
 struct TrackOptions {
