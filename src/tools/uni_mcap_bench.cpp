@@ -16,6 +16,7 @@
 
 #include <zstd.h>
 
+#include "uni_nav/cli.h"
 #include "uni_nav/mcap/compression.h"
 #include "uni_nav/mcap/reader.h"
 #include "uni_nav/mcap/tools.h"
@@ -23,27 +24,37 @@
 #include "uni_nav/mcap/writer.h"
 
 using namespace uni_nav::mcap;
+namespace cli = uni_nav::cli;
 
 namespace {
 
-const char* kUsage = R"(uni_mcap_bench: MCAP read throughput
-
-usage:
-  uni_mcap_bench generate FILE [--mb N] [--compression zstd|lz4|none] [--chunk-size BYTES]
+const char* kGenerateHelp = R"(  uni_mcap_bench generate FILE [--mb N] [--compression zstd|lz4|none] [--chunk-size BYTES]
       writes a phone-like recording of about N MB (default 600): JPEG-like RGB 1280x720 at 30 Hz (incompressible
       bytes of 90-160 KB), depth 256x192 32FC1 at 30 Hz (smooth surfaces + noise), confidence mono8 at 30 Hz,
       poses 30 Hz, IMU 100 Hz, GPS 1 Hz; zstd chunks of 4 MiB by default
-  uni_mcap_bench read FILE [--repeat N] [--also FILE2]
+)";
+const char* kReadHelp = R"(  uni_mcap_bench read FILE [--repeat N] [--also FILE2]
       reads every message N times (default 5) with: the indexed reader (CRC on and off), the streaming reader, and
       raw zstd decompression of every chunk (the limit); prints per-run times, medians, MB/s of uncompressed chunk
       bytes, messages/s, and ratios against the raw-zstd baseline measured in the same run (every other run takes
       the variants in reverse order).
       --also FILE2: also open + read FILE and FILE2 with a fresh indexed reader each run (FILE2: the same data with a
       partial summary, see `partial`), and print FILE2's extra cost
-  uni_mcap_bench partial IN OUT [--drop GROUPS]
+)";
+const char* kPartialHelp = R"(  uni_mcap_bench partial IN OUT [--drop GROUPS]
       copies IN with a partial summary: without the groups in GROUPS (comma-separated opcode names, default
       ChunkIndex; e.g. ChunkIndex,Channel,Schema,Statistics)
 )";
+const char* kExitHelp = "\nExit status: 0 ok, 1 failure, 64 usage.\n";
+
+std::string usageText() {
+  return std::string("uni_mcap_bench: MCAP read throughput\n\nusage:\n") + kGenerateHelp + kReadHelp + kPartialHelp +
+         kExitHelp;
+}
+
+cli::Args commandArgs(const std::string& cmd, const char* help) {
+  return cli::Args("uni_mcap_bench " + cmd, std::string("usage:\n") + help + kExitHelp);
+}
 
 double seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -126,7 +137,7 @@ int generate(const std::string& path, double mb, const std::string& compression,
   return 0;
 }
 
-int partial(const std::string& in, const std::string& out, const std::string& groups) {
+int partial(const cli::Args& args, const std::string& in, const std::string& out, const std::string& groups) {
   std::unique_ptr<FileSource> src;
   Status s = FileSource::open(in, &src);
   std::set<uint8_t> drop;
@@ -138,11 +149,8 @@ int partial(const std::string& in, const std::string& out, const std::string& gr
         drop.insert(static_cast<uint8_t>(op));
         found = true;
       }
-    if (!found) {
-      std::fprintf(stderr, "unknown group '%s' (opcode names: ChunkIndex, Channel, Schema, Statistics, ...)\n",
-                   g.c_str());
-      return 64;
-    }
+    if (!found)
+      return args.usage("unknown group '" + g + "' (opcode names: ChunkIndex, Channel, Schema, Statistics, ...)");
   }
   std::unique_ptr<FileSink> sink;
   if (s) s = FileSink::open(out, &sink);
@@ -329,40 +337,30 @@ int readBench(const std::string& path, int repeat, const std::string& also) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 3 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
-    std::fputs(kUsage, argc < 2 ? stderr : stdout);
-    return argc >= 2 && (!std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) ? 0 : 64;
-  }
-  const std::string cmd = argv[1], path = argv[2];
+  std::string cmd;
+  if (auto rc = cli::command("uni_mcap_bench", usageText(), {"generate", "read", "partial"}, argc, argv, &cmd))
+    return *rc;
+  std::string path, out, compression = "zstd", also, drop = "ChunkIndex";
   double mb = 600;
+  int64_t chunk_size = 4 << 20;
   int repeat = 5;
-  std::string compression = "zstd", also, drop = "ChunkIndex", out;
-  int first_option = 3;
-  if (cmd == "partial") {
-    if (argc < 4) {
-      std::fputs(kUsage, stderr);
-      return 64;
-    }
-    out = argv[3];
-    first_option = 4;
+  cli::Args args = commandArgs(cmd, cmd == "generate" ? kGenerateHelp : cmd == "read" ? kReadHelp : kPartialHelp);
+  if (cmd == "generate") {
+    args.positional("FILE", &path).option("--mb", &mb).option("--compression", &compression);
+    args.option("--chunk-size", &chunk_size);
+  } else if (cmd == "read") {
+    args.positional("FILE", &path).option("--repeat", &repeat).option("--also", &also);
+  } else {
+    args.positional("IN", &path).positional("OUT", &out).option("--drop", &drop);
   }
-  uint64_t chunk_size = 4u << 20;
-  for (int i = first_option; i < argc; i += 2) {
-    const std::string k = argv[i], v = i + 1 < argc ? argv[i + 1] : "";
-    if (k == "--mb") mb = std::atof(v.c_str());
-    else if (k == "--also") also = v;
-    else if (k == "--drop") drop = v;
-    else if (k == "--repeat") repeat = std::max(1, std::atoi(v.c_str()));
-    else if (k == "--compression") compression = v == "none" ? "" : v;
-    else if (k == "--chunk-size") chunk_size = std::strtoull(v.c_str(), nullptr, 10);
-    else {
-      std::fprintf(stderr, "unknown option %s\n%s", k.c_str(), kUsage);
-      return 64;
-    }
+  if (auto rc = args.parse(argc - 1, argv + 1)) return *rc;
+  if (cmd == "generate") {
+    if (!(mb > 0)) return args.usage("--mb needs a size > 0");
+    if (chunk_size <= 0) return args.usage("--chunk-size must be a positive number of bytes");
+    if (compression == "none") compression = "";
+    if (!isSupportedCompression(compression)) return args.usage("--compression must be zstd, lz4 or none");
+    return generate(path, mb, compression, static_cast<uint64_t>(chunk_size));
   }
-  if (cmd == "generate") return generate(path, mb, compression, chunk_size);
-  if (cmd == "read") return readBench(path, repeat, also);
-  if (cmd == "partial") return partial(path, out, drop);
-  std::fputs(kUsage, stderr);
-  return 64;
+  if (cmd == "read") return readBench(path, std::max(1, repeat), also);
+  return partial(args, path, out, drop);
 }
