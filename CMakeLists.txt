@@ -421,5 +421,6 @@ if(CATKIN_ENABLE_TESTING)
   set_tests_properties(install_space PROPERTIES TIMEOUT 600)
 endif()
 include(cmake/mcap_matrix.cmake)
+include(cmake/tool_cli.cmake)  # every C++ tool: --help exits 0, usage errors exit 64
 # Last: `rosrun uni_nav NAME` finds one executable per name (after every catkin_install_python and executable).
 include(cmake/rosrun.cmake)
