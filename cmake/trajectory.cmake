@@ -32,10 +32,10 @@ set_target_properties(uni_nav_trajectory_synth PROPERTIES POSITION_INDEPENDENT_C
 
 foreach(tool uni_recover uni_eval_traj)
   add_executable(${tool} ${UNI_NAV_TRAJECTORY_ROOT}/src/tools/${tool}.cpp)
-  target_link_libraries(${tool} uni_nav_trajectory)
+  target_link_libraries(${tool} uni_nav_trajectory uni_nav_core)
 endforeach()
 add_executable(uni_da3_synth ${UNI_NAV_TRAJECTORY_ROOT}/src/tools/uni_da3_synth.cpp)
-target_link_libraries(uni_da3_synth uni_nav_trajectory_synth)
+target_link_libraries(uni_da3_synth uni_nav_trajectory_synth uni_nav_core)
 target_link_libraries(uni_synth uni_nav_trajectory)
 # uni_synth's ground truth is written by the one TUM writer (tum.h).
 target_link_libraries(uni_nav_synth PUBLIC uni_nav_trajectory_io)

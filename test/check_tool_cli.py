@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Every C++ tool's command line follows README "Conventions": --help prints the usage on stdout and exits 0; a usage
+"""Every C++ tool's command line (but uni_eval_policy's: its own loop) follows README "Conventions": --help prints the usage on stdout and exits 0; a usage
 error (an unknown option, a missing or malformed value, a missing or extra argument, an unknown command) exits 64 with
 "TOOL: why" and "(TOOL --help)" on stderr, before any work (nothing on stdout, no file written). Tools with commands (uni_mcap, uni_mcap_bench): the same
 for the tool and for each command. Nothing here reads or writes a file: every case must stop at the command line.
@@ -66,7 +66,7 @@ def expect_help(name, tool, args, cwd):
 
 def expect_usage(name, tool, args, cwd):
     rc, out, err = run(tool, args, cwd)
-    check(rc == 64 and err.startswith(name + ": ") and "%s --help)" % name in err and out == "",
+    check(rc == 64 and err.startswith(name + ": ") and "(%s --help)" % name in err and out == "",
           "%s %s: exit %d (want 64), stderr %r, stdout %r" % (tool, " ".join(args), rc, err[-300:], out[-200:]))
 
 

@@ -48,6 +48,8 @@ class Args {
   Args& repeated(const std::string& name, std::vector<std::string>* out);
   /// The next positional argument; `required` ones must be present. Extra positionals are a usage error.
   Args& positional(const std::string& what, std::string* out, bool required = true);
+  /// Every positional argument after those of positional(): appended to *out (none is no error; check after parse).
+  Args& positionals(const std::string& what, std::vector<std::string>* out);
 
   /// Parses argv. std::nullopt: go on. Otherwise the exit status to return now, already reported: kOk after
   /// --help / -h (the help text on stdout), kUsage after an unknown option, a missing or malformed value, a missing
@@ -79,6 +81,7 @@ class Args {
   std::string tool_, help_;
   std::vector<Spec> specs_;
   std::vector<Positional> positionals_;
+  std::vector<std::string>* rest_ = nullptr;
 };
 
 /// The command of a tool with commands: argv[1]. std::nullopt with *command set when it is one of `commands`;

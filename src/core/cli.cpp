@@ -40,6 +40,11 @@ Args& Args::positional(const std::string& what, std::string* out, bool required)
   return *this;
 }
 
+Args& Args::positionals(const std::string& /*what*/, std::vector<std::string>* out) {
+  rest_ = out;
+  return *this;
+}
+
 bool Args::assign(const Spec& spec, const std::string& value, std::string* why) const {
   char* end = nullptr;
   errno = 0;
@@ -115,8 +120,13 @@ std::optional<int> Args::parse(int argc, const char* const* argv) {
       if (!assign(*spec, value, &why)) return usage(why);
       continue;
     }
-    if (next_positional >= positionals_.size()) return usage("unexpected argument '" + a + "'");
-    *positionals_[next_positional++].out = a;
+    if (next_positional < positionals_.size()) {
+      *positionals_[next_positional++].out = a;
+    } else if (rest_) {
+      rest_->push_back(a);
+    } else {
+      return usage("unexpected argument '" + a + "'");
+    }
   }
   for (std::size_t k = next_positional; k < positionals_.size(); ++k)
     if (positionals_[k].required) return usage(positionals_[k].what + " is required");

@@ -1,5 +1,5 @@
-// Argument helpers shared by the trajectory tools (uni_recover, uni_eval_traj, uni_da3_synth): `--name value` or
-// `--name=value`, numbers, "a,b,c" lists, and the `--set NAME=VALUE` of RecoveryOptions.
+// Value helpers shared by the trajectory tools (uni_recover, uni_eval_traj, uni_da3_synth; their command lines are
+// uni_nav::cli::Args): numbers, "a,b,c" lists, NAME=VALUE pairs and the `--set NAME=VALUE` of RecoveryOptions.
 #pragma once
 
 #include "../trajectory/backend_util.h"
@@ -14,45 +14,6 @@
 namespace uni_nav {
 namespace trajectory {
 namespace cli {
-
-constexpr int kExitOk = 0, kExitFailure = 1, kExitBadInput = 2, kExitUsage = 64;
-
-/// Walks argv: for each argument, name() is the option (value split off at '=' for "--name=value").
-class Args {
- public:
-  Args(int argc, char** argv) : argc_(argc), argv_(argv) {}
-  bool next() {
-    if (++i_ >= argc_) return false;
-    name_ = argv_[i_];
-    inline_value_.clear();
-    has_inline_ = false;
-    const size_t eq = name_.find('=');
-    if (name_.rfind("--", 0) == 0 && eq != std::string::npos) {
-      inline_value_ = name_.substr(eq + 1);
-      name_ = name_.substr(0, eq);
-      has_inline_ = true;
-    }
-    return true;
-  }
-  const std::string& name() const { return name_; }
-  /// The option's value (inline or the next argument); false when there is none.
-  bool value(std::string* v) {
-    if (has_inline_) {
-      *v = inline_value_;
-      return true;
-    }
-    if (i_ + 1 >= argc_) return false;
-    *v = argv_[++i_];
-    return true;
-  }
-
- private:
-  int argc_;
-  char** argv_;
-  int i_ = 0;
-  std::string name_, inline_value_;
-  bool has_inline_ = false;
-};
 
 inline bool number(const std::string& s, double* out) {
   char* end = nullptr;

@@ -6,10 +6,12 @@
 #include <vector>
 
 #include "trajectory_cli.h"
+#include "uni_nav/cli.h"
 #include "uni_nav/trajectory/da3_synth.h"
 
 namespace tr = uni_nav::trajectory;
-namespace cli = uni_nav::trajectory::cli;
+namespace cli = uni_nav::cli;
+namespace tcli = uni_nav::trajectory::cli;
 
 namespace {
 
@@ -45,72 +47,53 @@ options:
 Exit status: 0 ok, 1 failure, 2 unreadable input or not a uni_synth recording, 64 usage.
 )";
 
-int usage(const std::string& error) {
-  std::fprintf(stderr, "uni_da3_synth: %s\n(see uni_da3_synth --help)\n", error.c_str());
-  return cli::kExitUsage;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string input, out;
+  std::string input, out, scale_range;
   tr::RecoveryOptions options;
   tr::Da3SynthOptions so;
-  bool quiet = false, noiseless = false;
-  cli::Args args(argc, argv);
-  while (args.next()) {
-    const std::string a = args.name();
-    std::string v, error;
-    double d;
-    long long n;
-    std::vector<double> list;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return cli::kExitOk;
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "--noiseless") {
-      noiseless = true;
-    } else if (a == "--no-random-gauge") {
-      so.random_gauge = false;
-    } else if (a == "--out") {
-      if (!args.value(&out) || out.empty()) return usage("--out needs a folder");
-    } else if (a == "--seed" || a == "--process-res" || a == "--corrupt-window") {
-      if (!args.value(&v) || !cli::integer(v, &n) || n < 0) return usage(a + " needs a non-negative integer");
-      if (a == "--seed") so.seed = static_cast<uint64_t>(n);
-      if (a == "--process-res") so.process_res = static_cast<int>(n);
-      if (a == "--corrupt-window") so.corrupt_windows.push_back(n);
-    } else if (a == "--scale-range") {
-      if (!args.value(&v) || !cli::numbers(v, &list) || list.size() != 2) return usage("--scale-range needs MIN,MAX");
-      so.scale_min = list[0];
-      so.scale_max = list[1];
-    } else if (a == "--rotation-noise-deg" || a == "--position-noise" || a == "--drift" || a == "--depth-noise" ||
-               a == "--depth-white-noise" || a == "--depth-scale-jitter" || a == "--corrupt-jump") {
-      if (!args.value(&v) || !cli::number(v, &d)) return usage(a + " needs a number");
-      if (a == "--rotation-noise-deg") so.rotation_noise_deg = d;
-      if (a == "--position-noise") so.position_noise = d;
-      if (a == "--drift") so.drift = d;
-      if (a == "--depth-noise") so.depth_noise = d;
-      if (a == "--depth-white-noise") so.depth_white_noise = d;
-      if (a == "--depth-scale-jitter") so.depth_scale_jitter = d;
-      if (a == "--corrupt-jump") so.corrupt_jump_m = d;
-    } else if (a == "--set") {
-      if (!args.value(&v) || !cli::setOption(v, &options, &error)) return usage(error.empty() ? "--set needs NAME=VALUE" : error);
-    } else if (a.rfind("-", 0) == 0) {
-      return usage("unknown option '" + a + "'");
-    } else if (input.empty()) {
-      input = a;
-    } else {
-      return usage("more than one input");
-    }
+  bool quiet = false, noiseless = false, no_random_gauge = false;
+  int64_t seed = static_cast<int64_t>(so.seed);
+  int process_res = so.process_res;
+  std::vector<std::string> corrupt_windows, sets;
+  cli::Args args("uni_da3_synth", kUsage);
+  args.positional("INPUT", &input, false).flag("--quiet", &quiet).flag("--noiseless", &noiseless);
+  args.flag("--no-random-gauge", &no_random_gauge).option("--out", &out).option("--seed", &seed);
+  args.option("--process-res", &process_res).repeated("--corrupt-window", &corrupt_windows);
+  args.option("--scale-range", &scale_range).option("--rotation-noise-deg", &so.rotation_noise_deg);
+  args.option("--position-noise", &so.position_noise).option("--drift", &so.drift);
+  args.option("--depth-noise", &so.depth_noise).option("--depth-white-noise", &so.depth_white_noise);
+  args.option("--depth-scale-jitter", &so.depth_scale_jitter).option("--corrupt-jump", &so.corrupt_jump_m);
+  args.repeated("--set", &sets);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (no_random_gauge) so.random_gauge = false;
+  if (seed < 0) return args.usage("--seed needs a non-negative integer");
+  so.seed = static_cast<uint64_t>(seed);
+  if (process_res < 0) return args.usage("--process-res needs a non-negative integer");
+  so.process_res = process_res;
+  for (const std::string& w : corrupt_windows) {
+    long long n = 0;
+    if (!tcli::integer(w, &n) || n < 0) return args.usage("--corrupt-window needs a non-negative integer");
+    so.corrupt_windows.push_back(n);
   }
-  if (input.empty()) return usage("no input recording");
-  if (out.empty()) return usage("--out is required");
+  if (!scale_range.empty()) {
+    std::vector<double> list;
+    if (!tcli::numbers(scale_range, &list) || list.size() != 2) return args.usage("--scale-range needs MIN,MAX");
+    so.scale_min = list[0];
+    so.scale_max = list[1];
+  }
+  for (const std::string& s : sets) {
+    std::string error;
+    if (!tcli::setOption(s, &options, &error)) return args.usage(error.empty() ? "--set needs NAME=VALUE" : error);
+  }
+  if (input.empty()) return args.usage("no input recording");
+  if (out.empty()) return args.usage("--out is required");
   if (noiseless) so.noiseless();
   std::vector<std::string> problems = options.validate();
   const std::vector<std::string> sp = so.validate();
   problems.insert(problems.end(), sp.begin(), sp.end());
-  if (!problems.empty()) return usage(cli::joined(problems));
+  if (!problems.empty()) return args.usage(tcli::joined(problems));
   const auto t0 = std::chrono::steady_clock::now();
   double last = -1e9;
   auto progress = [&](double done, double total) {
@@ -122,11 +105,11 @@ int main(int argc, char** argv) {
   const tr::Status st = tr::generateDa3Like(input, out, options, so, progress, &windows);
   if (!st) {
     std::fprintf(stderr, "uni_da3_synth: %s\n", st.describe().c_str());
-    return st.code == tr::StatusCode::kIoError && windows > 0 ? cli::kExitFailure : cli::kExitBadInput;
+    return st.code == tr::StatusCode::kIoError && windows > 0 ? cli::kFailure : cli::kBadInput;
   }
   if (!quiet) {
     std::fprintf(stderr, "uni_da3_synth: wrote %d windows to %s in %.1f s, peak RSS %ld MiB\n", windows, out.c_str(),
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cli::peakRssMiB());
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), tcli::peakRssMiB());
   }
-  return cli::kExitOk;
+  return cli::kOk;
 }

@@ -10,13 +10,15 @@
 #include <vector>
 
 #include "trajectory_cli.h"
+#include "uni_nav/cli.h"
 #include "uni_nav/mcap/io.h"
 #include "uni_nav/mcap/reader.h"
 #include "uni_nav/trajectory/evaluation.h"
 #include "uni_nav/trajectory/recovery_output.h"
 
 namespace tr = uni_nav::trajectory;
-namespace cli = uni_nav::trajectory::cli;
+namespace cli = uni_nav::cli;
+namespace tcli = uni_nav::trajectory::cli;
 namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
 
@@ -53,11 +55,6 @@ options:
 
 Exit status: 0 ok, 1 failure (cannot write), 2 unreadable input, 64 usage.
 )";
-
-int usage(const std::string& error) {
-  std::fprintf(stderr, "uni_eval_traj: %s\n(see uni_eval_traj --help)\n", error.c_str());
-  return cli::kExitUsage;
-}
 
 // The trajectories of an EST argument: a TUM file, a PREFIX, or a report (read by the recovery-output reader the
 // training data uses). *method: the report's backend.
@@ -135,43 +132,18 @@ int main(int argc, char** argv) {
   std::string gt_path, out, png, dataset = "uni_synth", method, scene_path;
   tr::EvalOptions o;
   bool quiet = false;
-  cli::Args args(argc, argv);
-  while (args.next()) {
-    const std::string a = args.name();
-    std::string v;
-    double d;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return cli::kExitOk;
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "--gt" || a == "--out" || a == "--png" || a == "--dataset" || a == "--method" || a == "--scene") {
-      if (!args.value(&v) || v.empty()) return usage(a + " needs a value");
-      if (a == "--gt") gt_path = v;
-      if (a == "--out") out = v;
-      if (a == "--png") png = v;
-      if (a == "--dataset") dataset = v;
-      if (a == "--method") method = v;
-      if (a == "--scene") scene_path = v;
-    } else if (a == "--window-s" || a == "--stride-s" || a == "--rate-hz" || a == "--max-dt" || a == "--min-coverage" ||
-               a == "--min-motion") {
-      if (!args.value(&v) || !cli::number(v, &d)) return usage(a + " needs a number");
-      if (a == "--window-s") o.window_s = d;
-      if (a == "--stride-s") o.stride_s = d;
-      if (a == "--rate-hz") o.rate_hz = d;
-      if (a == "--max-dt") o.max_dt_s = d;
-      if (a == "--min-coverage") o.min_coverage = d;
-      if (a == "--min-motion") o.min_motion_m = d;
-    } else if (a.rfind("-", 0) == 0) {
-      return usage("unknown option '" + a + "'");
-    } else {
-      est_args.push_back(a);
-    }
-  }
-  if (est_args.empty()) return usage("no estimate");
-  if (gt_path.empty()) return usage("--gt is required");
+  cli::Args args("uni_eval_traj", kUsage);
+  args.positionals("ESTIMATE", &est_args).flag("--quiet", &quiet).option("--gt", &gt_path).option("--out", &out);
+  args.option("--png", &png).option("--dataset", &dataset).option("--method", &method).option("--scene", &scene_path);
+  args.option("--window-s", &o.window_s).option("--stride-s", &o.stride_s).option("--rate-hz", &o.rate_hz);
+  args.option("--max-dt", &o.max_dt_s).option("--min-coverage", &o.min_coverage);
+  args.option("--min-motion", &o.min_motion_m);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (est_args.empty()) return args.usage("no estimate");
+  if (gt_path.empty()) return args.usage("--gt is required");
+  if (dataset.empty()) return args.usage("--dataset needs a value");
   const std::vector<std::string> problems = o.validate();
-  if (!problems.empty()) return usage(cli::joined(problems));
+  if (!problems.empty()) return args.usage(tcli::joined(problems));
 
   std::vector<std::string> files;
   std::vector<std::vector<tr::StampedPose>> est;
@@ -179,7 +151,7 @@ int main(int argc, char** argv) {
   for (const auto& a : est_args)
     if (!expand(a, &files, &est, &method, &error)) {
       std::fprintf(stderr, "uni_eval_traj: %s\n", error.c_str());
-      return cli::kExitBadInput;
+      return cli::kBadInput;
     }
   if (method.empty()) method = "estimate";
   tr::TumTrajectory gt_file;
@@ -187,24 +159,24 @@ int main(int argc, char** argv) {
   const std::vector<tr::StampedPose>& gt = gt_file.poses;
   if (!st) {
     std::fprintf(stderr, "uni_eval_traj: %s\n", st.message.c_str());
-    return cli::kExitBadInput;
+    return cli::kBadInput;
   }
   if (gt.size() < 2) {
     std::fprintf(stderr, "uni_eval_traj: %s: fewer than two poses\n", gt_path.c_str());
-    return cli::kExitBadInput;
+    return cli::kBadInput;
   }
   std::vector<tr::EvalInterval> intervals;
   if (!scene_path.empty()) {
     std::string text;
     if (!sceneText(scene_path, &text, &error)) {
       std::fprintf(stderr, "uni_eval_traj: %s\n", error.c_str());
-      return cli::kExitBadInput;
+      return cli::kBadInput;
     }
     try {
       intervals = tr::sceneIntervals(json::parse(text));
     } catch (const std::exception& e) {
       std::fprintf(stderr, "uni_eval_traj: %s: %s\n", scene_path.c_str(), e.what());
-      return cli::kExitBadInput;
+      return cli::kBadInput;
     }
   }
   const tr::EvalResult r = tr::evaluate(est, gt, o, intervals);
@@ -237,7 +209,7 @@ int main(int argc, char** argv) {
              {out + ".json", j.dump(1) + "\n"}, {out + ".md", md + buf}, {out + ".csv", tr::tableCsv(rows)}}) {
       if (!(st = tr::writeFileAtomically(w.first, w.second))) {
         std::fprintf(stderr, "uni_eval_traj: %s\n", st.message.c_str());
-        return cli::kExitFailure;
+        return cli::kFailure;
       }
     }
     if (png.empty()) png = out + ".png";
@@ -247,8 +219,8 @@ int main(int argc, char** argv) {
     for (const auto& f : files) names.push_back(fs::path(f).filename().string());
     if (!tr::plotTopView(png, est, names, gt, o.max_dt_s, dataset + ": " + method + " vs ground truth (SE(3)-aligned)")) {
       std::fprintf(stderr, "uni_eval_traj: %s: cannot write the PNG\n", png.c_str());
-      return cli::kExitFailure;
+      return cli::kFailure;
     }
   }
-  return cli::kExitOk;
+  return cli::kOk;
 }

@@ -1,15 +1,19 @@
 // uni_recover: metric trajectory recovery from a phone recording (the paper's DA3+Anchor pipeline).
 // `uni_recover --help`; docs/trajectory-recovery.md. main() parses arguments and calls the library (recover.h).
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "trajectory_cli.h"
+#include "uni_nav/cli.h"
 #include "uni_nav/trajectory/recover.h"
 
 namespace tr = uni_nav::trajectory;
-namespace cli = uni_nav::trajectory::cli;
+namespace cli = uni_nav::cli;
+namespace tcli = uni_nav::trajectory::cli;
 
 namespace {
 
@@ -58,66 +62,46 @@ Exit status: 0 ok (also when every segment is rejected: the report says why), 1 
 64 usage.
 )";
 
-int usage(const std::string& error) {
-  std::fprintf(stderr, "uni_recover: %s\n(see uni_recover --help)\n", error.c_str());
-  return cli::kExitUsage;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   tr::RecoverJob job;
-  std::string export_dir;
-  bool quiet = false;
-  cli::Args args(argc, argv);
-  while (args.next()) {
-    const std::string a = args.name();
-    std::string v, error;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return cli::kExitOk;
-    } else if (a == "--list-options") {
-      const nlohmann::ordered_json j = tr::RecoveryOptions().toJson();
-      for (auto it = j.begin(); it != j.end(); ++it) std::printf("%s=%s\n", it.key().c_str(), it.value().dump().c_str());
-      return cli::kExitOk;
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "--write-vio") {
-      job.write_vio = true;
-    } else if (a == "--backend" || a == "--out" || a == "--da3-dir" || a == "--export-windows" || a == "--profile") {
-      if (!args.value(&v) || v.empty()) return usage(a + " needs a value");
-      if (a == "--backend") job.backend = v;
-      if (a == "--out") job.out_prefix = v;
-      if (a == "--da3-dir") job.estimator.da3_dir = v;
-      if (a == "--export-windows") export_dir = v;
-      if (a == "--profile") job.source.profile_path = v;
-    } else if (a == "--set") {
-      if (!args.value(&v) || !cli::setOption(v, &job.options, &error)) return usage(error.empty() ? "--set needs NAME=VALUE" : error);
-    } else if (a == "--param") {
-      std::string k, val;
-      if (!args.value(&v) || !cli::keyValue(v, &k, &val)) return usage("--param needs NAME=VALUE");
-      job.estimator.params.emplace_back(k, val);
-    } else if (a == "--tum-intrinsics") {
-      std::vector<double> k;
-      if (!args.value(&v) || !cli::numbers(v, &k) || k.size() != 4) return usage("--tum-intrinsics needs FX,FY,CX,CY");
-      job.source.tum_rgb_K = tr::PinholeIntrinsics{1, 1, k[0], k[1], k[2], k[3]};
-    } else if (a == "--tum-depth-scale") {
-      double d;
-      if (!args.value(&v) || !cli::number(v, &d)) return usage("--tum-depth-scale needs a number");
-      job.source.tum_depth_scale = d;
-    } else if (a.rfind("-", 0) == 0) {
-      return usage("unknown option '" + a + "'");
-    } else if (job.input.empty()) {
-      job.input = a;
-    } else {
-      return usage("more than one input ('" + job.input + "', '" + a + "')");
-    }
+  std::string export_dir, tum_intrinsics;
+  std::vector<std::string> sets, params;
+  bool quiet = false, list_options = false;
+  double tum_depth_scale = std::numeric_limits<double>::quiet_NaN();  // unset (cli::Args takes finite numbers only)
+  cli::Args args("uni_recover", kUsage);
+  args.positional("INPUT", &job.input, false).flag("--list-options", &list_options).flag("--quiet", &quiet);
+  args.flag("--write-vio", &job.write_vio).option("--backend", &job.backend).option("--out", &job.out_prefix);
+  args.option("--da3-dir", &job.estimator.da3_dir).option("--export-windows", &export_dir);
+  args.option("--profile", &job.source.profile_path).repeated("--set", &sets).repeated("--param", &params);
+  args.option("--tum-intrinsics", &tum_intrinsics).option("--tum-depth-scale", &tum_depth_scale);
+  if (auto rc = args.parse(argc, argv)) return *rc;
+  if (list_options) {
+    const nlohmann::ordered_json j = tr::RecoveryOptions().toJson();
+    for (auto it = j.begin(); it != j.end(); ++it) std::printf("%s=%s\n", it.key().c_str(), it.value().dump().c_str());
+    return cli::kOk;
   }
-  if (job.input.empty()) return usage("no input recording");
+  for (const std::string& s : sets) {
+    std::string error;
+    if (!tcli::setOption(s, &job.options, &error)) return args.usage(error.empty() ? "--set needs NAME=VALUE" : error);
+  }
+  for (const std::string& p : params) {
+    std::string k, val;
+    if (!tcli::keyValue(p, &k, &val)) return args.usage("--param needs NAME=VALUE");
+    job.estimator.params.emplace_back(k, val);
+  }
+  if (!tum_intrinsics.empty()) {
+    std::vector<double> k;
+    if (!tcli::numbers(tum_intrinsics, &k) || k.size() != 4) return args.usage("--tum-intrinsics needs FX,FY,CX,CY");
+    job.source.tum_rgb_K = tr::PinholeIntrinsics{1, 1, k[0], k[1], k[2], k[3]};
+  }
+  if (!std::isnan(tum_depth_scale)) job.source.tum_depth_scale = tum_depth_scale;
+  if (job.input.empty()) return args.usage("no input recording");
   const std::vector<std::string> problems = job.options.validate();
-  if (!problems.empty()) return usage(cli::joined(problems));
+  if (!problems.empty()) return args.usage(tcli::joined(problems));
   const std::vector<std::string> sp = job.source.validate();
-  if (!sp.empty()) return usage(cli::joined(sp));
+  if (!sp.empty()) return args.usage(tcli::joined(sp));
 
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
@@ -140,20 +124,20 @@ int main(int argc, char** argv) {
     const tr::Status st = tr::exportWindows(job.input, export_dir, job.options, job.source, progress, &windows, &input_error);
     if (!st) {
       std::fprintf(stderr, "uni_recover: %s\n", st.describe().c_str());
-      return input_error ? cli::kExitBadInput : cli::kExitFailure;
+      return input_error ? cli::kBadInput : cli::kFailure;
     }
     if (!quiet) std::fprintf(stderr, "uni_recover: wrote %d windows to %s in %.1f s\n", windows, export_dir.c_str(), wall());
-    return cli::kExitOk;
+    return cli::kOk;
   }
-  if (job.backend.empty()) return usage("--backend is required (da3, vio)");
-  if (job.out_prefix.empty()) return usage("--out is required");
+  if (job.backend.empty()) return args.usage("--backend is required (da3, vio)");
+  if (job.out_prefix.empty()) return args.usage("--out is required");
 
   tr::RecoverResult result;
   const tr::Status st = tr::recoverTrajectory(job, progress, &result);
   if (!st) {
     std::fprintf(stderr, "uni_recover: %s\n", st.describe().c_str());
-    if (result.input_error) return cli::kExitBadInput;
-    return st.code == tr::StatusCode::kInvalidArgument ? cli::kExitUsage : cli::kExitFailure;
+    if (result.input_error) return cli::kBadInput;
+    return st.code == tr::StatusCode::kInvalidArgument ? cli::kUsage : cli::kFailure;
   }
   const nlohmann::ordered_json& r = result.report;
   const nlohmann::ordered_json& in = r["input"];
@@ -165,7 +149,7 @@ int main(int argc, char** argv) {
                  "uni_recover: %d of %d candidate segments accepted (%d frames); %s; %.1f s wall, %.1f recorded hours "
                  "per hour, peak RSS %ld MiB\n",
                  result.accepted, result.candidates, r["summary"]["segments"].value("frames_recovered", 0),
-                 (job.out_prefix + ".report.json").c_str(), w, w > 0 ? recorded / w : 0.0, cli::peakRssMiB());
+                 (job.out_prefix + ".report.json").c_str(), w, w > 0 ? recorded / w : 0.0, tcli::peakRssMiB());
   }
-  return cli::kExitOk;
+  return cli::kOk;
 }

@@ -80,6 +80,25 @@ TEST(Cli, Conventions) {
   EXPECT_EQ(a.fail(kBadInput, "x: unreadable"), kBadInput);
 }
 
+TEST(Cli, RestOfThePositionals) {
+  std::string first;
+  std::vector<std::string> rest;
+  bool quiet = false;
+  Args a("tool", "usage: tool FIRST [MORE...]\n");
+  a.positional("FIRST", &first).positionals("MORE", &rest).flag("--quiet", &quiet);
+  std::vector<const char*> argv = {"tool", "a", "b", "--quiet", "c"};
+  EXPECT_FALSE(a.parse(static_cast<int>(argv.size()), argv.data()));
+  EXPECT_EQ(first, "a");
+  EXPECT_EQ(rest, (std::vector<std::string>{"b", "c"}));
+  EXPECT_TRUE(quiet);
+  std::vector<const char*> none = {"tool", "a"};
+  rest.clear();
+  EXPECT_FALSE(a.parse(static_cast<int>(none.size()), none.data()));
+  EXPECT_TRUE(rest.empty());
+  std::vector<const char*> missing = {"tool"};
+  EXPECT_EQ(a.parse(static_cast<int>(missing.size()), missing.data()), kUsage);  // FIRST is still required
+}
+
 // A tool with commands: cli::command() picks argv[1]; the command's own Args parses argv + 1.
 std::optional<int> runCommand(std::vector<const char*> argv, std::string* cmd, Parsed* p) {
   argv.insert(argv.begin(), "tool");
