@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Every C++ tool's command line (but uni_eval_policy's: its own loop) follows README "Conventions": --help prints the usage on stdout and exits 0; a usage
-error (an unknown option, a missing or malformed value, a missing or extra argument, an unknown command) exits 64 with
-"TOOL: why" and "(TOOL --help)" on stderr, before any work (nothing on stdout, no file written). Tools with commands (uni_mcap, uni_mcap_bench): the same
-for the tool and for each command. Nothing here reads or writes a file: every case must stop at the command line.
+"""Every C++ tool's command line (but uni_eval_policy's: its own loop) follows README "Conventions": --help prints
+the usage on stdout and exits 0; a usage error (an unknown option, a missing or malformed value, a missing or extra
+argument, an unknown command) exits 64 with "TOOL: why" and "(TOOL --help)" on stderr, before any work (nothing on
+stdout, no file written). Tools with commands (uni_mcap, uni_mcap_bench): the same for the tool and for each command.
 
 usage: check_tool_cli.py BIN_DIR"""
 import os
@@ -31,7 +31,11 @@ TOOLS = {
                      ["--base", "1,2,3", "--out", "x.png", "--mount", "scooter"],
                      ["--base", "1,2,3", "--out", "x.png", "--render-scale", "2"], ["--base", "1,2,3", "--seed", "x"]],
     "uni_synth": [], "uni_phone_sim": [], "uni_predict": [], "uni_topomap": [], "uni_policy_bench": [],
-    "uni_recover": [], "uni_eval_traj": [], "uni_da3_synth": [],
+    "uni_recover": [[], ["r.mcap", "--set", "x"], ["r.mcap", "--param", "x"], ["r.mcap", "--tum-intrinsics", "1,2"],
+                    ["r.mcap", "--out", "p"], ["a.mcap", "b.mcap"]],
+    "uni_eval_traj": [[], ["e.tum"], ["e.tum", "--gt", "g.tum", "--window-s", "x"]],
+    "uni_da3_synth": [["r.mcap"], ["r.mcap", "--out", "o", "--seed", "-1"], ["r.mcap", "--out", "o", "--scale-range", "1"],
+                      ["r.mcap", "--out", "o", "--corrupt-window", "x"]],
 }
 # The commands of the tools with commands, with usage errors of each (after the command's name).
 COMMANDS = {
