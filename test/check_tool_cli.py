@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Every C++ tool's command line (but uni_eval_policy's: its own loop) follows README "Conventions": --help prints
+"""Every C++ tool's command line follows README "Conventions": --help prints
 the usage on stdout and exits 0; a usage error (an unknown option, a missing or malformed value, a missing or extra
 argument, an unknown command) exits 64 with "TOOL: why" and "(TOOL --help)" on stderr, before any work (nothing on
 stdout, no file written). Tools with commands (uni_mcap, uni_mcap_bench): the same for the tool and for each command.
@@ -33,6 +33,7 @@ TOOLS = {
     "uni_synth": [], "uni_phone_sim": [], "uni_predict": [], "uni_topomap": [], "uni_policy_bench": [],
     "uni_recover": [[], ["r.mcap", "--set", "x"], ["r.mcap", "--param", "x"], ["r.mcap", "--tum-intrinsics", "1,2"],
                     ["r.mcap", "--out", "p"], ["a.mcap", "b.mcap"]],
+    "uni_eval_policy": [[], ["--model", "m.pt", "--out", "o"], ["--data", "d", "--model", "m.pt", "--out", "o", "--bootstrap", "x"]],
     "uni_eval_traj": [[], ["e.tum"], ["e.tum", "--gt", "g.tum", "--window-s", "x"]],
     "uni_da3_synth": [["r.mcap"], ["r.mcap", "--out", "o", "--seed", "-1"], ["r.mcap", "--out", "o", "--scale-range", "1"],
                       ["r.mcap", "--out", "o", "--corrupt-window", "x"]],
