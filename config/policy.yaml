@@ -10,7 +10,7 @@ batch_workers: 2            # threads sharing each batch (goals of the map windo
                             # cores 2 workers x 1 thread ran about 2x faster than 1 worker x 2 threads
 optimize: auto              # auto | on | off | freeze: freeze + optimize_for_inference at load (on), freeze only
                             # (freeze: BatchNorm folded into the convolutions), neither (off); auto: on for GNM and
-                            # ViNT, freeze for NoMaD
+                            # ViNT, off for NoMaD
 mode: navigate              # navigate | explore (NoMaD only: goal masked)
 goal_image: ""              # a goal image file at start-up (or call ~set_goal)
 topomap_dir: ""             # a topological map directory at start-up (uni_topomap; or call ~load_topomap)

@@ -343,7 +343,7 @@ std::unique_ptr<PolicyModel> PolicyModel::load(const std::string& path, const Lo
   }
   impl->module.eval();
   Optimize mode = options.optimize;
-  if (mode == Optimize::kAuto) mode = info.type == ModelType::kNomad ? Optimize::kFreeze : Optimize::kOn;
+  if (mode == Optimize::kAuto) mode = info.type == ModelType::kNomad ? Optimize::kOff : Optimize::kOn;
   if (mode != Optimize::kOff) {
     try {
       torch::jit::Module frozen = torch::jit::freeze(impl->module, needed);

@@ -40,7 +40,7 @@ decodes (GNM/ViNT) or runs the 10-step DDPM with 8 samples (NoMaD).
   --nodes N        topological map size (default 9: localisation is held at node 4 before every step, so
                    every step scores the same 9-node window, as scripts/bench_policy_reference.py does)
   --optimize M     on: freeze + torch.jit.optimize_for_inference at load; freeze: freeze only; off: neither;
-                   auto (default): on for GNM and ViNT, freeze for NoMaD
+                   auto (default): on for GNM and ViNT, off for NoMaD
   --film on|off    NoMaD: the U-Net conditioning precomputed once per step for all timesteps (default on) or
                    predict_noise at every denoising step (the exported graph as the reference runs it)
   --json           print one JSON line {"median_ms":..,"p90_ms":..,...} as the last line

@@ -74,8 +74,8 @@ struct LoadOptions {
   int warmup_runs = 2;  ///< dummy passes through every entry point at load (also checks their shapes)
   /// kOn: freeze the module and apply torch.jit.optimize_for_inference (BatchNorm folded into the convolutions,
   /// oneDNN layouts); kFreeze: freeze only (BatchNorm folded, constants inlined); results stay within 1e-4 of the
-  /// exported graph. kAuto: kOn for GNM and ViNT (2x and 1.6x faster on the test machine's window cases), kFreeze
-  /// for NoMaD (its EfficientNet encoders fold; the oneDNN layouts slowed its U-Net's small 1-D convolutions).
+  /// exported graph. kAuto: kOn for GNM and ViNT (2x and 1.6x faster on the test machine's window cases), kOff
+  /// for NoMaD (neither freezing nor the oneDNN layouts changed its 9-node step beyond the run-to-run spread).
   Optimize optimize = Optimize::kAuto;
   /// NoMaD: when the file has the entry points `diffusion_film` + `predict_noise_film` (export_policy.py writes them),
   /// compute the U-Net's conditioning (timestep embedding + every block's FiLM term) once per conditioning vector for
