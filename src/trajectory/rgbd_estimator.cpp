@@ -1,7 +1,9 @@
 #include "uni_nav/trajectory/rgbd_estimator.h"
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -62,6 +64,23 @@ std::vector<std::string> RgbdOptions::validate() const {
     p.push_back("min_consistent_fraction must be in (0, 1)");
   if (!(min_depth_fraction > 0.0 && min_depth_fraction < 1.0)) p.push_back("min_depth_fraction must be in (0, 1)");
   if (max_gap_frames < 0 || max_gap_frames > 10) p.push_back("max_gap_frames must be in [0, 10]");
+  if (feature_width < 64 || feature_width > 4096) p.push_back("feature_width must be in [64, 4096] px");
+  if (max_features < 20 || max_features > 5000) p.push_back("max_features must be in [20, 5000]");
+  if (!(feature_min_distance_px > 0.0) || !std::isfinite(feature_min_distance_px))
+    p.push_back("feature_min_distance_px must be > 0");
+  if (!(feature_quality > 0.0 && feature_quality < 1.0)) p.push_back("feature_quality must be in (0, 1)");
+  if (!(depth_smooth > 0.0 && depth_smooth < 1.0)) p.push_back("depth_smooth must be in (0, 1)");
+  if (depth_smooth_px < 1 || depth_smooth_px > 10) p.push_back("depth_smooth_px must be in [1, 10]");
+  if (flow_window_px < 5 || flow_window_px > 61 || flow_window_px % 2 == 0)
+    p.push_back("flow_window_px must be odd in [5, 61]");
+  if (flow_levels < 0 || flow_levels > 8) p.push_back("flow_levels must be in [0, 8]");
+  if (!(flow_backward_px > 0.0) || !std::isfinite(flow_backward_px)) p.push_back("flow_backward_px must be > 0");
+  if (!(pnp_reprojection_px > 0.0) || !std::isfinite(pnp_reprojection_px))
+    p.push_back("pnp_reprojection_px must be > 0");
+  if (min_pnp_inliers < 6) p.push_back("min_pnp_inliers must be >= 6");
+  if (!(refine_agreement_m > 0.0) || !std::isfinite(refine_agreement_m)) p.push_back("refine_agreement_m must be > 0");
+  if (!(refine_agreement_deg > 0.0 && refine_agreement_deg <= 180.0))
+    p.push_back("refine_agreement_deg must be in (0, 180]");
   if (!(min_tracked_fraction > 0.0 && min_tracked_fraction <= 1.0))
     p.push_back("min_tracked_fraction must be in (0, 1]");
   return p;
@@ -125,20 +144,30 @@ void registerDepth(const cv::Mat& depth, const PinholeIntrinsics& depth_K, const
 
 // --- The estimator ---------------------------------------------------------------------------------------------------
 
-struct RgbdEstimator::Impl {
-  cv::Ptr<cv::rgbd::Odometry> odometry;
-  PinholeIntrinsics odometry_K;  ///< the grid the odometry was made for
-  PinholeIntrinsics table_depth_K, table_grid_K;
+namespace {
+
+/// A registration table, remade when the grids change.
+struct RegistrationCache {
+  PinholeIntrinsics depth_K, grid_K;
   std::vector<int> table;
 
-  const std::vector<int>& tableFor(const PinholeIntrinsics& depth_K, const PinholeIntrinsics& grid_K) {
-    if (table.empty() || !sameGrid(depth_K, table_depth_K) || !sameGrid(grid_K, table_grid_K)) {
-      table = registrationTable(depth_K, grid_K);
-      table_depth_K = depth_K;
-      table_grid_K = grid_K;
+  const std::vector<int>& tableFor(const PinholeIntrinsics& d, const PinholeIntrinsics& g) {
+    if (table.empty() || !sameGrid(d, depth_K) || !sameGrid(g, grid_K)) {
+      table = registrationTable(d, g);
+      depth_K = d;
+      grid_K = g;
     }
     return table;
   }
+};
+
+}  // namespace
+
+struct RgbdEstimator::Impl {
+  cv::Ptr<cv::rgbd::Odometry> odometry;
+  PinholeIntrinsics odometry_K;  ///< the grid the odometry was made for
+  RegistrationCache work;        ///< LiDAR -> working grid
+  RegistrationCache features;    ///< LiDAR -> feature grid
 };
 
 RgbdEstimator::RgbdEstimator(const RgbdOptions& options) : options_(options), impl_(new Impl) {}
@@ -201,21 +230,139 @@ struct Chain {
   std::vector<Eigen::Isometry3d> poses;  ///< camera_from_world, world = the first frame's camera
 };
 
+
+/// Two motions within `m` metres and `deg` degrees of each other.
+bool closeMotions(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double m, double deg) {
+  const Eigen::Isometry3d d = a.inverse() * b;
+  return d.translation().norm() <= m && Eigen::AngleAxisd(d.linear()).angle() <= deg * M_PI / 180.0;
+}
+
+/// A motion within the step limits (max_translation_m, max_rotation_deg).
+bool plausibleStep(const Eigen::Isometry3d& step, const RgbdOptions& o) {
+  return step.translation().norm() <= o.max_translation_m &&
+         Eigen::AngleAxisd(step.linear()).angle() <= o.max_rotation_deg * M_PI / 180.0;
+}
+
+/// The sparse-feature data of a prepared frame (feature_guess).
+struct Features {
+  std::vector<cv::Mat> pyramid;          ///< Lucas-Kanade pyramid of the grey image on the feature grid
+  std::vector<cv::Point2f> corners;      ///< feature-grid pixels with LiDAR depth
+  std::vector<cv::Point3f> points;       ///< their 3D points in the frame's camera, m
+};
+
+/// The corners of a frame (`fgrey` on the feature grid `fK`) that have depth in `depth` (registered onto that grid).
+void prepareFeatures(const cv::Mat& fgrey, const cv::Mat& depth, const PinholeIntrinsics& fK, const RgbdOptions& o,
+                     Features* out) {
+  const cv::Size win(o.flow_window_px, o.flow_window_px);
+  cv::buildOpticalFlowPyramid(fgrey, out->pyramid, win, o.flow_levels);
+  const cv::Mat mask = depth > 0.f;  // NaN compares false
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(fgrey, corners, o.max_features, o.feature_quality, o.feature_min_distance_px, mask);
+  out->corners.clear();
+  out->points.clear();
+  for (const cv::Point2f& c : corners) {
+    // The depth at the corner where its neighbourhood is smooth (a corner on a depth step takes either side's).
+    const int u0 = static_cast<int>(c.x + 0.5f), v0 = static_cast<int>(c.y + 0.5f);
+    const float z = depth.at<float>(v0, u0);
+    if (!(z > 0.f)) continue;
+    bool smooth = true;
+    const int r = o.depth_smooth_px;
+    for (int dv = -r; dv <= r && smooth; ++dv)
+      for (int du = -r; du <= r && smooth; ++du) {
+        const int u = u0 + du, v = v0 + dv;
+        if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) continue;
+        const float zn = depth.at<float>(v, u);
+        smooth = !(zn > 0.f) || std::abs(zn - z) <= o.depth_smooth * z * (1 + std::hypot(du, dv) / r);
+      }
+    if (!smooth) continue;
+    out->corners.push_back(c);
+    out->points.emplace_back(static_cast<float>((c.x - fK.cx) / fK.fx * z),
+                             static_cast<float>((c.y - fK.cy) / fK.fy * z), z);
+  }
+}
+
 /// A frame prepared for the odometry and the scoring.
 struct Prepared {
   int index = -1;  ///< in the window
   cv::Mat grey;    ///< CV_8UC1 on the working grid (empty for icp)
   cv::Mat depth;   ///< CV_32FC1 metres, NaN invalid
   cv::Ptr<cv::rgbd::OdometryFrame> frame;
+  Features features;  ///< feature_guess only
   bool has_vio = false;
   Eigen::Isometry3d vio_world_from_camera;
 };
 
-/// Two motions within prior_agreement_m / prior_agreement_deg of each other.
-bool closeMotions(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const RgbdOptions& o) {
-  const Eigen::Isometry3d d = a.inverse() * b;
-  return d.translation().norm() <= o.prior_agreement_m &&
-         Eigen::AngleAxisd(d.linear()).angle() <= o.prior_agreement_deg * M_PI / 180.0;
+struct FeatureStep {
+  bool ok = false;
+  Eigen::Isometry3d dst_from_src = Eigen::Isometry3d::Identity();
+  int tracks = 0, inliers = 0;
+};
+
+/// The relative pose of two frames from the source's corners (3D) tracked into the destination (2D): PnP + RANSAC,
+/// then Levenberg-Marquardt on the inliers. `guess` (dst_from_src, may be null) predicts where the corners land.
+FeatureStep featureStep(const Features& src, const Features& dst, const PinholeIntrinsics& fK,
+                        const Eigen::Isometry3d* guess, const RgbdOptions& o) {
+  FeatureStep fs;
+  if (static_cast<int>(src.corners.size()) < o.min_pnp_inliers) return fs;
+  std::vector<cv::Point2f> next(src.corners.size());
+  for (size_t i = 0; i < src.corners.size(); ++i) {
+    next[i] = src.corners[i];
+    if (!guess) continue;
+    const Eigen::Vector3d Y = *guess * Eigen::Vector3d(src.points[i].x, src.points[i].y, src.points[i].z);
+    if (Y.z() > 0.05)
+      next[i] = cv::Point2f(static_cast<float>(fK.fx * Y.x() / Y.z() + fK.cx),
+                            static_cast<float>(fK.fy * Y.y() / Y.z() + fK.cy));
+  }
+  const cv::Size win(o.flow_window_px, o.flow_window_px);
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+  std::vector<uint8_t> st, st_back;
+  std::vector<float> err;
+  cv::calcOpticalFlowPyrLK(src.pyramid, dst.pyramid, src.corners, next, st, err, win, o.flow_levels, crit,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  std::vector<cv::Point2f> back = src.corners;
+  cv::calcOpticalFlowPyrLK(dst.pyramid, src.pyramid, next, back, st_back, err, win, o.flow_levels, crit,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  std::vector<cv::Point3f> object;
+  std::vector<cv::Point2f> image;
+  const float fb2 = static_cast<float>(o.flow_backward_px * o.flow_backward_px);
+  for (size_t i = 0; i < next.size(); ++i) {
+    const cv::Point2f d = back[i] - src.corners[i];
+    if (!st[i] || !st_back[i] || d.dot(d) > fb2) continue;
+    if (next[i].x < 0 || next[i].y < 0 || next[i].x > fK.width - 1 || next[i].y > fK.height - 1) continue;
+    object.push_back(src.points[i]);
+    image.push_back(next[i]);
+  }
+  fs.tracks = static_cast<int>(object.size());
+  if (fs.tracks < o.min_pnp_inliers) return fs;
+  const cv::Mat camera = (cv::Mat_<double>(3, 3) << fK.fx, 0, fK.cx, 0, fK.fy, fK.cy, 0, 0, 1);
+  cv::Mat rvec, tvec;
+  std::vector<int> inliers;
+  bool ok = false;
+  try {
+    ok = cv::solvePnPRansac(object, image, camera, cv::noArray(), rvec, tvec, false, 200,
+                            static_cast<float>(o.pnp_reprojection_px), 0.999, inliers, cv::SOLVEPNP_EPNP);
+    if (ok && static_cast<int>(inliers.size()) >= o.min_pnp_inliers) {
+      std::vector<cv::Point3f> obj_in;
+      std::vector<cv::Point2f> img_in;
+      for (int i : inliers) {
+        obj_in.push_back(object[i]);
+        img_in.push_back(image[i]);
+      }
+      cv::solvePnPRefineLM(obj_in, img_in, camera, cv::noArray(), rvec, tvec);
+    }
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  fs.inliers = static_cast<int>(inliers.size());
+  if (!ok || fs.inliers < o.min_pnp_inliers || !cv::checkRange(rvec) || !cv::checkRange(tvec)) return fs;
+  cv::Mat R;
+  cv::Rodrigues(rvec, R);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) fs.dst_from_src.linear()(r, c) = R.at<double>(r, c);
+    fs.dst_from_src.translation()(r) = tvec.at<double>(r);
+  }
+  fs.ok = plausibleStep(fs.dst_from_src, o);
+  return fs;
 }
 
 struct StepScore {
@@ -300,32 +447,43 @@ Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_
     impl_->odometry_K = grid_K;
   }
   const cv::rgbd::Odometry& odometry = *impl_->odometry;
+  // The feature grid (feature_guess): the RGB image, resized to at most feature_width.
+  const int FW = std::min(options_.feature_width, rgb_K.width);
+  const int FH = std::max(8, static_cast<int>(std::lround(static_cast<double>(rgb_K.height) * FW / rgb_K.width)));
+  const PinholeIntrinsics feature_K =
+      rgb_K.scaled(static_cast<double>(FW) / rgb_K.width, static_cast<double>(FH) / rgb_K.height, FW, FH);
   const bool needs_image = options_.method != RgbdMethod::kIcp;
 
   // Prepared frames: grey image, registered depth, mask; cached pyramids (prepareFrameCache).
   const int min_depth_pixels = static_cast<int>(std::ceil(options_.min_depth_fraction * W * H));
   std::vector<double> depth_fractions, costs, consistents;
-  int with_depth = 0, failed_steps = 0, gap_steps = 0, prior_kept = 0;
+  int with_depth = 0, failed_steps = 0, gap_steps = 0, prior_kept = 0, feature_steps = 0, refine_refused = 0;
+  std::vector<double> inlier_counts;
   std::vector<Chain> chains;
   std::deque<Prepared> recent;  ///< the last tracked frames of the current chain, oldest first
   Eigen::Isometry3d last_step = Eigen::Isometry3d::Identity();
   bool have_step = false;
-  cv::Mat grey;
+  cv::Mat grey, fdepth;
   for (size_t k = 0; k < n; ++k) {
     const Frame& f = frames[k];
     if (!f.hasLidar()) continue;
     Prepared cur;
     cur.index = static_cast<int>(k);
-    applyRegistration(impl_->tableFor(f.lidar_K, grid_K), f.lidar_depth, f.lidar_confidence, grid_K,
+    applyRegistration(impl_->work.tableFor(f.lidar_K, grid_K), f.lidar_depth, f.lidar_confidence, grid_K,
                       options_.min_depth_m, options_.max_depth_m, options_.min_confidence, &cur.depth);
     cv::Mat mask = (cur.depth == cur.depth);  // not NaN
     const int valid = cv::countNonZero(mask);
     depth_fractions.push_back(static_cast<double>(valid) / (W * H));
     if (valid < min_depth_pixels) continue;
     ++with_depth;
-    if (needs_image) {
-      cv::cvtColor(f.rgb, grey, cv::COLOR_BGR2GRAY);
-      cv::resize(grey, cur.grey, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+    if (needs_image || options_.feature_guess) cv::cvtColor(f.rgb, grey, cv::COLOR_BGR2GRAY);
+    if (needs_image) cv::resize(grey, cur.grey, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+    if (options_.feature_guess) {
+      cv::Mat fgrey = grey;
+      if (FW != grey.cols) cv::resize(grey, fgrey, cv::Size(FW, FH), 0, 0, cv::INTER_AREA);
+      applyRegistration(impl_->features.tableFor(f.lidar_K, feature_K), f.lidar_depth, f.lidar_confidence,
+                        feature_K, options_.min_depth_m, options_.max_depth_m, options_.min_confidence, &fdepth);
+      prepareFeatures(fgrey, fdepth, feature_K, options_, &cur.features);
     }
     cur.has_vio = f.has_vio;
     cur.vio_world_from_camera = f.vio_world_from_camera;
@@ -341,7 +499,7 @@ Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_
       if (!f.lidar_confidence.empty()) {
         cv::Mat conf_f;
         f.lidar_confidence.convertTo(conf_f, CV_32FC1);
-        applyRegistration(impl_->table, conf_f, cv::Mat(), grid_K, -1.0, 1e9, 0, &out->depth_confidence[k]);
+        applyRegistration(impl_->work.table, conf_f, cv::Mat(), grid_K, -1.0, 1e9, 0, &out->depth_confidence[k]);
       }
     }
 
@@ -361,12 +519,53 @@ Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_
         // Where VIO and constant velocity disagree, one of them is wrong (a VIO jump or freeze; a bad last step):
         // both are aligned and the better score wins. Where they agree (or one is missing), the first is aligned
         // and kept if consistent; the others (and no motion) only when it fails.
-        const bool disagree = vio && have_step && !closeMotions(guesses[0], guesses[1], options_);
+        const bool disagree = vio && have_step && !closeMotions(guesses[0], guesses[1], options_.prior_agreement_m, options_.prior_agreement_deg);
         guesses.push_back(Eigen::Isometry3d::Identity());
         Eigen::Isometry3d best = Eigen::Isometry3d::Identity();
         StepScore best_score;
         bool best_is_guess = false;
-        for (size_t g = 0; g < guesses.size(); ++g) {
+        // The sparse-feature pose: each guess predicts where the corners land (guesses near an earlier one are
+        // skipped); on repeating texture (paving slabs) a wrong guess can track onto the next slab, so the pose with
+        // the most PnP inliers wins. It is refined by the dense odometry where the refinement stays near it; the
+        // dense odometry from the guesses where no feature pose is consistent.
+        if (options_.feature_guess) {
+          FeatureStep chosen;
+          for (size_t g = 0; g < guesses.size(); ++g) {
+            bool seen = false;
+            for (size_t h = 0; h < g && !seen; ++h)
+              seen = closeMotions(guesses[g], guesses[h], options_.prior_agreement_m, options_.prior_agreement_deg);
+            if (seen) continue;
+            const FeatureStep fs = featureStep(src.features, cur.features, feature_K, &guesses[g], options_);
+            if (fs.ok && fs.inliers > chosen.inliers) chosen = fs;
+          }
+          if (chosen.ok) {
+            Eigen::Isometry3d step = chosen.dst_from_src;
+            if (options_.refine) {
+              cv::Mat Rt;
+              bool ok = false;
+              try {
+                ok = odometry.compute(const_cast<cv::Ptr<cv::rgbd::OdometryFrame>&>(src.frame), cur.frame, Rt,
+                                      toRt(step));
+              } catch (const cv::Exception&) {
+                ok = false;
+              }
+              const Eigen::Isometry3d refined = ok && cv::checkRange(Rt) ? fromRt(Rt) : step;
+              if (ok && closeMotions(refined, step, options_.refine_agreement_m, options_.refine_agreement_deg))
+                step = refined;
+              else
+                ++refine_refused;
+            }
+            const StepScore sc = scoreStep(src, cur, grid_K, step, options_.consistency);
+            if (sc.consistent >= options_.min_consistent_fraction) {
+              best_score = sc;
+              best = step;
+              ++feature_steps;
+              inlier_counts.push_back(chosen.inliers);
+            }
+          }
+        }
+        const bool feature_done = std::isfinite(best_score.cost);
+        for (size_t g = 0; !feature_done && g < guesses.size(); ++g) {
           if (options_.keep_unrefined_guess) {
             const StepScore sg = scoreStep(src, cur, grid_K, guesses[g], options_.consistency);
             if (sg.consistent >= options_.min_consistent_fraction && sg.cost < best_score.cost) {
@@ -428,6 +627,9 @@ Status RgbdEstimator::estimate(const std::vector<Frame>& frames, int64_t window_
   out->diagnostics.emplace_back("failed_steps", failed_steps);
   out->diagnostics.emplace_back("gap_steps", gap_steps);
   out->diagnostics.emplace_back("prior_kept", prior_kept);
+  out->diagnostics.emplace_back("feature_steps", feature_steps);
+  out->diagnostics.emplace_back("refine_refused", refine_refused);
+  out->diagnostics.emplace_back("median_inliers", median(inlier_counts));
   out->diagnostics.emplace_back("median_cost", median(costs));
   out->diagnostics.emplace_back("median_consistent", median(consistents));
   const size_t needed = static_cast<size_t>(std::ceil(options_.min_tracked_fraction * n));

@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "uni_nav/trajectory/rgbd_estimator.h"
 #include "uni_nav/trajectory/vio_check.h"
 #include "uni_nav/trajectory/window_estimator.h"
 
@@ -28,7 +29,9 @@ struct EstimatorOptions {
   bool vio_check_plausibility = true;  ///< windows whose VIO is implausible for walking fail
   VioCheckOptions vio_check;
   bool vio_lidar_depth = true;  ///< the LiDAR depth is the window's depth (the anchor then checks scale ~1)
-  // mono, rgbd: their options structs go here.
+  // rgbd
+  RgbdOptions rgbd;
+  // mono: its options struct goes here.
 
   /// Backend options as "name=value" ("vio.check_plausibility=false", "da3.stamp_tolerance_s=0.01"): applied by
   /// makeEstimator() to the fields above (or the backend's own), an unknown name is an error naming the known ones.

@@ -88,6 +88,29 @@ struct RgbdOptions {
   int max_gap_frames = 2;
   /// The window fails (Status) when the longest tracked chain has fewer frames than this share of the window.
   double min_tracked_fraction = 0.5;
+  /// Sparse-feature start of each step (feature_* / pnp_*): Shi-Tomasi corners of the source frame that have LiDAR
+  /// depth, tracked into the destination by pyramidal Lucas-Kanade (forward-backward checked), the relative pose by
+  /// PnP + RANSAC on their 3D points; the dense odometry then refines it. false: the dense odometry from the guesses.
+  bool feature_guess = true;
+  /// Width of the feature grid (the RGB resized, aspect kept; never above the image's width), px, [64, 4096].
+  int feature_width = 640;
+  int max_features = 400;                 ///< corners per source frame, [20, 5000]
+  double feature_min_distance_px = 6.0;   ///< between corners on the feature grid, px, > 0
+  double feature_quality = 0.001;         ///< Shi-Tomasi quality level (of the best corner's), (0, 1)
+  /// A corner whose depth differs from a neighbour's within depth_smooth_px by more than depth_smooth x its depth
+  /// (x (1 + distance / radius)) lies on a depth step and is not used, (0, 1) / px [1, 10].
+  double depth_smooth = 0.05;
+  int depth_smooth_px = 3;
+  int flow_window_px = 15;                ///< Lucas-Kanade window (odd), px, [5, 61]
+  int flow_levels = 3;                    ///< Lucas-Kanade pyramid levels above the image, [0, 8]
+  double flow_backward_px = 2.0;          ///< a track whose backward track misses its start by more is dropped, px, > 0
+  double pnp_reprojection_px = 2.0;       ///< RANSAC inlier threshold on the feature grid, px, > 0
+  int min_pnp_inliers = 15;               ///< fewer inliers: no feature pose for the step (the guesses instead), >= 6
+  /// Refine the feature pose with the dense odometry (`method`); a refinement that moves it by more than this is
+  /// refused (the feature pose kept: counted in the diagnostic refine_refused), m / degrees. false: the feature pose.
+  bool refine = true;
+  double refine_agreement_m = 0.1;
+  double refine_agreement_deg = 3.0;
   /// Write the registered LiDAR depth (and its confidence) as the window's depth maps.
   bool output_depth = true;
 
