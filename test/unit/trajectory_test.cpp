@@ -28,6 +28,7 @@
 #include "uni_nav/trajectory/geometry.h"
 #include "uni_nav/trajectory/npy.h"
 #include "uni_nav/trajectory/pipeline.h"
+#include "uni_nav/trajectory/rgbd_estimator.h"
 #include "uni_nav/trajectory/selection.h"
 #include "uni_nav/trajectory/source.h"
 #include "uni_nav/trajectory/tum.h"
@@ -57,7 +58,7 @@ bool readPoses(const std::string& path, std::vector<StampedPose>* poses) {
   return true;
 }
 
-// A 160x90 recording, made once per process.
+// A 160x90 recording at 30 Hz (or `width` wide, 16:9, at `fps`), made once per process.
 struct Recording {
   std::string mcap, tum;
   json scene;
@@ -66,15 +67,17 @@ struct Recording {
 
 const Recording& recording(const std::string& name, uint64_t seed, double duration,
                            const std::vector<synth::TimeSpan>& occlusions = {},
-                           const std::vector<synth::TimeSpan>& carries = {}, double vio_failures_per_minute = 0.0) {
+                           const std::vector<synth::TimeSpan>& carries = {}, double vio_failures_per_minute = 0.0,
+                           int width = 160, double fps = 30.0) {
   static std::map<std::string, Recording> made;
   auto it = made.find(name);
   if (it != made.end()) return it->second;
   synth::SynthOptions o;
   o.seed = seed;
   o.duration_s = duration;
-  o.width = 160;
-  o.height = 90;
+  o.width = width;
+  o.height = width * 9 / 16;
+  o.fps = fps;
   o.render_scale = 1.0;
   o.occlusions = occlusions;
   o.carries = carries;
@@ -685,6 +688,63 @@ TEST(Registry, OffersDa3AndVioAndRefusesMonoAndRgbdWithTheReason) {
   EXPECT_EQ(makeEstimator("sfm", EstimatorOptions(), &est).code, StatusCode::kInvalidArgument);
   o.params = {{"vio.frobnicate", "1"}};
   EXPECT_FALSE(makeEstimator("vio", o, &est).isOk());
+}
+
+TEST(Registry, RgbdOnlyWhenAskedForAsExperimentalWithItsParams) {
+  std::unique_ptr<WindowEstimator> est;
+  EstimatorOptions o;
+  o.params = {{"rgbd.max_features", "200"}};
+  EXPECT_EQ(makeEstimator("rgbd", o, &est).code, StatusCode::kUnsupported);
+  o.params = {{"rgbd.experimental", "true"}, {"rgbd.max_features", "200"}, {"rgbd.refine", "false"},
+              {"rgbd.method", "rgbd_icp"}, {"rgbd.pnp_reprojection_px", "1.5"}};
+  ASSERT_TRUE(makeEstimator("rgbd", o, &est).isOk());
+  const auto* rgbd = dynamic_cast<const RgbdEstimator*>(est.get());
+  ASSERT_NE(rgbd, nullptr);
+  EXPECT_EQ(rgbd->options().max_features, 200);
+  EXPECT_FALSE(rgbd->options().refine);
+  EXPECT_EQ(rgbd->options().method, RgbdMethod::kRgbdIcp);
+  EXPECT_DOUBLE_EQ(rgbd->options().pnp_reprojection_px, 1.5);
+  for (const auto& bad : std::vector<std::pair<std::string, std::string>>{{"rgbd.max_features", "3"},
+                                                                          {"rgbd.max_features", "2.5"},
+                                                                          {"rgbd.refine", "maybe"},
+                                                                          {"rgbd.method", "sfm"},
+                                                                          {"rgbd.frobnicate", "1"},
+                                                                          {"rgbd.experimental", "yes"}}) {
+    o.params = {{"rgbd.experimental", "true"}, bad};
+    const Status st = makeEstimator("rgbd", o, &est);
+    EXPECT_EQ(st.code, StatusCode::kInvalidArgument) << bad.first << "=" << bad.second;
+    EXPECT_NE(st.message.find(bad.first.substr(5)), std::string::npos) << st.message;
+  }
+}
+
+// --- The rgbd backend -----------------------------------------------------------------------------------------------
+
+TEST(RgbdBackend, RecoversAMetricSegmentCloseToTheTruth) {
+  // 14 s at 640x360 and 10 Hz (seed 1: walking from the start): one window, metric, scale 1.
+  const Recording& r = recording("rgbd", 1, 14.0, {}, {}, 0.0, 640, 10.0);
+  RgbdEstimator est;  // the defaults (feature start + refinement: 0.03 m, 0.7 %; the dense odometry alone 0.8 m)
+  const PipelineRun run = runPipeline(r.mcap, &est);
+  ASSERT_FALSE(run.windows.empty());
+  EXPECT_EQ(run.windows[0]["status"], "ok") << run.windows[0].dump();
+  // The sparse-feature start posed (nearly) every step.
+  EXPECT_GE(run.windows[0]["diagnostics"]["feature_steps"].get<double>(), 40.0) << run.windows[0].dump();
+  double posed_m = 0;
+  for (const Segment& s : run.segments) {
+    if (!s.accepted) continue;
+    EXPECT_NEAR(s.scale, 1.0, 1e-6);
+    Eigen::Matrix3Xd e, t;
+    pairsWithTruth(s, r.gt, &e, &t);
+    if (e.cols() < 20) continue;
+    // Rigid alignment (no scale): the metric ATE of the segment; with scale: the scale error.
+    Sim3 rigid, sim;
+    ASSERT_TRUE(alignPoints(e, t, false, &rigid));
+    ASSERT_TRUE(alignPoints(e, t, true, &sim));
+    const double length = (t.rightCols(1) - t.leftCols(1)).norm();
+    posed_m += length;
+    EXPECT_LT(alignmentRms(e, t, rigid), 0.08) << "over " << length << " m";
+    EXPECT_NEAR(sim.s, 1.0, 0.05);
+  }
+  EXPECT_GT(posed_m, 5.0);
 }
 
 // --- Evaluation -----------------------------------------------------------------------------------------------------
