@@ -35,7 +35,8 @@ Outputs (written as .partial, renamed when complete):
 backends:
   da3    Depth Anything 3 predictions per window from --da3-dir DIR (scripts/da3_predict.py on a GPU machine, or
          uni_da3_synth for DA3-like ones from a uni_synth recording)
-  mono, rgbd  not available yet (OpenCV estimators in the library, not accurate enough to offer: refused)
+  mono, rgbd  not available yet (OpenCV estimators in the library, not accurate enough to offer: refused;
+         --param rgbd.experimental=true runs rgbd anyway, to measure it; rgbd.<option> sets its RgbdOptions)
   vio    the phone's VIO, windows implausible for walking rejected
 
 options:

@@ -1,8 +1,9 @@
 // The registry of window estimators (backends) of trajectory recovery: a name -> a WindowEstimator.
 //   da3   Depth Anything 3 predictions made on a GPU machine, read from files (da3_estimator.h)
 //   mono  up-to-scale monocular estimator on the CPU (mono_estimator.h): not offered yet (kUnsupported)
-//   rgbd  metric RGB-D odometry, OpenCV rgbd (rgbd_estimator.h): not offered yet (kUnsupported); both build, but
-//         their windows are not accurate enough on uni_synth (docs/trajectory-recovery.md, "Backends")
+//   rgbd  metric RGB-D odometry, features + PnP refined by OpenCV rgbd (rgbd_estimator.h): not offered yet
+//         (kUnsupported unless the param rgbd.experimental=true, for measuring it; rgbd.<field> sets RgbdOptions);
+//         both build, but their windows are not accurate enough on uni_synth (docs/trajectory-recovery.md, "Backends")
 //   vio   the phone's ARKit VIO with a walking plausibility check (vio_estimator.h)
 // Adding a backend: its header + src/trajectory/<name>_estimator.cpp (listed in cmake/trajectory.cmake), its
 // options as a field of EstimatorOptions, one branch in makeEstimator() (src/trajectory/estimators.cpp: "Backends
@@ -42,7 +43,7 @@ struct EstimatorOptions {
 std::vector<std::string> estimatorNames();
 
 /// The backend of that name with these options. kInvalidArgument for an unknown name, a bad param or invalid
-/// options (every problem listed); kUnsupported for mono and rgbd (not offered yet).
+/// options (every problem listed); kUnsupported for mono and rgbd (not offered yet; rgbd with rgbd.experimental=true).
 Status makeEstimator(const std::string& name, const EstimatorOptions& options, std::unique_ptr<WindowEstimator>* out);
 
 }  // namespace trajectory

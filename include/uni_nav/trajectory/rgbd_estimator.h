@@ -1,6 +1,7 @@
-// The `rgbd` window estimator: metric RGB-D odometry from the RGB image and the phone's LiDAR depth with OpenCV
-// contrib's rgbd module (cv::rgbd::RgbdOdometry by default: dense photometric alignment of the grey image with the
-// depth, coarse to fine; RgbdICPOdometry and ICPOdometry as options).
+// The `rgbd` window estimator: metric RGB-D odometry from the RGB image and the phone's LiDAR depth: per step a
+// sparse-feature pose (feature_guess: Shi-Tomasi corners with LiDAR depth, pyramidal Lucas-Kanade, PnP + RANSAC)
+// refined with OpenCV contrib's rgbd module (cv::rgbd::RgbdOdometry by default: dense photometric alignment of the
+// grey image with the depth, coarse to fine; RgbdICPOdometry and ICPOdometry as options).
 //
 // Registration: per frame, the RGB image is converted to grey and resized to a working grid of `work_width` pixels
 // (the LiDAR's width by default: 256 x 144 for a 16:9 image), and the LiDAR depth is registered onto that grid with
@@ -12,10 +13,14 @@
 // Odometry: frame to frame through the window. The dense alignment converges only from a guess near the answer: at
 // 4 Hz a walker moves ~0.3 m between frames, and where the LiDAR sees only the pavement (a plane: its depth does not
 // change under motion along it) and the pavement's slabs repeat at about a step's length, a wrong basin aligns the
-// images about as well as the right one. Guesses: the phone's VIO motion between the two frames (`use_vio_prior`,
-// where both frames have a VIO pose) and the previous step (constant velocity); where they agree (within
-// prior_agreement_m / _deg) the first is aligned and kept if consistent; where they disagree (a VIO jump or freeze,
-// or a bad previous step) both are aligned and the better score wins; no motion is the last resort. A result is
+// images about as well as the right one. Feature start (feature_guess, default): from each guess below (it places
+// the corners' tracks), a PnP pose; the one with most inliers is refined by the dense odometry (kept when the
+// refinement moves it by less than refine_agreement_m / _deg) and scored as below; where no feature pose is
+// consistent, the dense odometry from the guesses as follows. Guesses: the phone's VIO motion between the two
+// frames (`use_vio_prior`, where both frames have a VIO pose) and the previous step (constant velocity), then no
+// motion; where they agree (within prior_agreement_m / _deg) the first is aligned and kept if consistent; where
+// they disagree (a VIO jump or freeze, or a bad previous step) both are aligned and the better score wins; no
+// motion is the last resort. A result is
 // scored on the two frames: the source's textured pixels with depth, moved into the destination, must find the
 // destination's depth within `consistency` (else they cost as much as the truncation) and the same grey level
 // (truncated absolute difference); a result with fewer than `min_consistent_fraction` consistent pixels is refused
@@ -139,7 +144,8 @@ class RgbdEstimator : public WindowEstimator {
   /// kUnsupported: too few frames with usable depth, or tracking covers less than min_tracked_fraction.
   /// Diagnostics: frames_with_depth, median_depth_fraction, chains, tracked, failed_steps (links that found no
   /// consistent candidate), gap_steps (linked past an untracked frame), prior_kept (steps where an unrefined
-  /// guess scored best), median_cost (grey levels), median_consistent (fraction).
+  /// guess scored best), feature_steps (steps posed by the feature start), refine_refused (refinements refused),
+  /// median_inliers (PnP), median_cost (grey levels), median_consistent (fraction).
   Status estimate(const std::vector<Frame>& frames, int64_t window_index, WindowEstimate* out) override;
 
  private:
