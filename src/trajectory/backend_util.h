@@ -1,6 +1,8 @@
 // Small helpers shared by the OpenCV window estimators (mono, rgbd). Private to src/trajectory.
 #pragma once
 
+#include <opencv2/calib3d.hpp>
+
 #include <algorithm>
 #include <string>
 #include <vector>
@@ -22,6 +24,42 @@ inline double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
+}
+
+/// The rigid motion of an OpenCV rotation vector and translation (CV_64F).
+inline Eigen::Isometry3d isometryFromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
+  cv::Mat R;
+  cv::Rodrigues(rvec, R);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R.at<double>(r, c);
+    T.translation()(r) = tvec.at<double>(r);
+  }
+  return T;
+}
+
+/// PnP + RANSAC (EPnP, 200 iterations, confidence 0.999, inlier threshold in `K`'s pixels), then
+/// Levenberg-Marquardt on the inliers where there are at least `min_inliers`. False where RANSAC fails or throws;
+/// `inliers` as RANSAC found them. P3 / P2: cv::Point3f / 2f or 3d / 2d.
+template <typename P3, typename P2>
+bool pnpRansacRefined(const std::vector<P3>& object, const std::vector<P2>& image, const cv::Mat& K,
+                      double threshold_px, int min_inliers, cv::Mat* rvec, cv::Mat* tvec, std::vector<int>* inliers) {
+  try {
+    if (!cv::solvePnPRansac(object, image, K, cv::noArray(), *rvec, *tvec, false, 200,
+                            static_cast<float>(threshold_px), 0.999, *inliers, cv::SOLVEPNP_EPNP))
+      return false;
+    if (static_cast<int>(inliers->size()) < min_inliers) return true;
+    std::vector<P3> object_in;
+    std::vector<P2> image_in;
+    for (int i : *inliers) {
+      object_in.push_back(object[i]);
+      image_in.push_back(image[i]);
+    }
+    cv::solvePnPRefineLM(object_in, image_in, K, cv::noArray(), *rvec, *tvec);
+  } catch (const cv::Exception&) {
+    return false;
+  }
+  return true;
 }
 
 /// Every frame has a CV_8UC3 image of the first frame's size and valid intrinsics of that size.

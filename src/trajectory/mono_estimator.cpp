@@ -194,17 +194,6 @@ cv::Mat toCv(const std::vector<Eigen::Vector2d>& v) {
   return m;
 }
 
-Eigen::Isometry3d isometryFromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
-  cv::Mat R;
-  cv::Rodrigues(rvec, R);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R.at<double>(r, c);
-    T.translation()(r) = tvec.at<double>(r);
-  }
-  return T;
-}
-
 void rvecTvecFromIsometry(const Eigen::Isometry3d& T, cv::Mat* rvec, cv::Mat* tvec) {
   cv::Mat R(3, 3, CV_64FC1);
   *tvec = cv::Mat(3, 1, CV_64FC1);
@@ -474,22 +463,9 @@ class WindowSfm {
     cv::Mat rvec, tvec;
     std::vector<int> inliers;
     const double thr = o_.ransac_px / fd.K.fx;
-    bool ok = false;
-    try {
-      ok = cv::solvePnPRansac(X, x, K, cv::noArray(), rvec, tvec, false, 200, static_cast<float>(thr), 0.999,
-                              inliers, cv::SOLVEPNP_EPNP);
-    } catch (const cv::Exception&) {
-      ok = false;
-    }
+    const bool ok = pnpRansacRefined(X, x, K, thr, o_.min_points, &rvec, &tvec, &inliers);
     if (getenv("UNI_MONO_DEBUG")) fprintf(stderr, "pose %d: %zu correspondences, ok %d, %zu inliers (tracked %zu)\n", k, X.size(), ok, inliers.size(), fd.pts.size());
     if (!ok || static_cast<int>(inliers.size()) < o_.min_points) return false;
-    std::vector<cv::Point3d> Xi;
-    std::vector<cv::Point2d> xi;
-    for (int i : inliers) {
-      Xi.push_back(X[i]);
-      xi.push_back(x[i]);
-    }
-    cv::solvePnPRefineLM(Xi, xi, K, cv::noArray(), rvec, tvec);
     fd.T = isometryFromRvecTvec(rvec, tvec);
     fd.posed = true;
     updateInliers(k);

@@ -337,30 +337,11 @@ FeatureStep featureStep(const Features& src, const Features& dst, const PinholeI
   const cv::Mat camera = (cv::Mat_<double>(3, 3) << fK.fx, 0, fK.cx, 0, fK.fy, fK.cy, 0, 0, 1);
   cv::Mat rvec, tvec;
   std::vector<int> inliers;
-  bool ok = false;
-  try {
-    ok = cv::solvePnPRansac(object, image, camera, cv::noArray(), rvec, tvec, false, 200,
-                            static_cast<float>(o.pnp_reprojection_px), 0.999, inliers, cv::SOLVEPNP_EPNP);
-    if (ok && static_cast<int>(inliers.size()) >= o.min_pnp_inliers) {
-      std::vector<cv::Point3f> obj_in;
-      std::vector<cv::Point2f> img_in;
-      for (int i : inliers) {
-        obj_in.push_back(object[i]);
-        img_in.push_back(image[i]);
-      }
-      cv::solvePnPRefineLM(obj_in, img_in, camera, cv::noArray(), rvec, tvec);
-    }
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
+  const bool ok = pnpRansacRefined(object, image, camera, o.pnp_reprojection_px, o.min_pnp_inliers, &rvec, &tvec,
+                                   &inliers);
   fs.inliers = static_cast<int>(inliers.size());
   if (!ok || fs.inliers < o.min_pnp_inliers || !cv::checkRange(rvec) || !cv::checkRange(tvec)) return fs;
-  cv::Mat R;
-  cv::Rodrigues(rvec, R);
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) fs.dst_from_src.linear()(r, c) = R.at<double>(r, c);
-    fs.dst_from_src.translation()(r) = tvec.at<double>(r);
-  }
+  fs.dst_from_src = isometryFromRvecTvec(rvec, tvec);
   fs.ok = plausibleStep(fs.dst_from_src, o);
   return fs;
 }
