@@ -6,15 +6,10 @@
 #include <torch/cuda.h>
 #include <torch/script.h>
 
-#include <condition_variable>
 #include <cstring>
-#include <deque>
-#include <exception>
 #include <fstream>
 #include <functional>
-#include <mutex>
-#include <stdexcept>
-#include <thread>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <utility>
@@ -41,89 +36,6 @@ std::vector<float> Encoding::values() const {
   return std::vector<float>(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
 }
 
-/// Threads that run shares of a batch, started once (at load) and kept: starting a thread per call, with its own
-/// torch thread-pool set-up, cost more than the share it ran (NoMaD's 10 denoising steps: 101 vs 52 ms a step with 2
-/// workers started per call vs 1 worker, on the test machine).
-class WorkerPool {
- public:
-  explicit WorkerPool(size_t threads) {
-    for (size_t i = 0; i < threads; ++i) threads_.emplace_back([this] { loop(); });
-  }
-  ~WorkerPool() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_all();
-    for (auto& t : threads_) t.join();
-  }
-  size_t size() const { return threads_.size(); }
-
-  /// Runs every job, the last on the calling thread, the others on the pool's threads (at most size() of them);
-  /// waits for all and rethrows the first exception.
-  void run(std::vector<std::function<void()>>& jobs) {
-    if (jobs.empty()) return;
-    const size_t others = jobs.size() - 1;
-    if (others > threads_.size()) throw std::logic_error("WorkerPool: more jobs than threads + 1");
-    std::vector<std::exception_ptr> errors(jobs.size());
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      for (size_t i = 0; i < others; ++i) queue_.push_back([&jobs, &errors, i] {
-        try {
-          jobs[i]();
-        } catch (...) {
-          errors[i] = std::current_exception();
-        }
-      });
-      pending_ += others;
-    }
-    wake_.notify_all();
-    try {
-      c10::InferenceMode guard;
-      jobs.back()();
-    } catch (...) {
-      errors.back() = std::current_exception();
-    }
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      done_.wait(lock, [this] { return pending_ == 0; });
-    }
-    for (auto& e : errors)
-      if (e) std::rethrow_exception(e);
-  }
-
- private:
-  void loop() {
-    at::init_num_threads();  // the process's intra-op thread count, once per thread
-    for (;;) {
-      std::function<void()> job;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, [this] { return stop_ || !queue_.empty(); });
-        if (queue_.empty()) return;  // stopping
-        job = std::move(queue_.front());
-        queue_.pop_front();
-      }
-      {
-        c10::InferenceMode guard;
-        job();
-      }
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        --pending_;
-      }
-      done_.notify_all();
-    }
-  }
-
-  std::vector<std::thread> threads_;
-  std::mutex mutex_;
-  std::condition_variable wake_, done_;
-  std::deque<std::function<void()>> queue_;
-  size_t pending_ = 0;
-  bool stop_ = false;
-};
-
 struct PolicyModel::Impl {
   torch::jit::Module module;
   c10::Device device{c10::kCPU};
@@ -131,20 +43,23 @@ struct PolicyModel::Impl {
   /// NoMaD's precomputed conditioning: on, and the conditioning vector + its [T, F] FiLM rows last computed.
   bool film = false;
   at::Tensor film_cond, film_rows;
-  std::unique_ptr<WorkerPool> pool;  ///< workers - 1 threads
 
-  /// Runs the jobs, up to `workers` at a time: the last on the calling thread, the others on the pool's threads
-  /// (the process's intra-op thread count, inference mode). Exceptions are rethrown here.
+  /// Runs the jobs, up to `workers` at a time: the last on the calling thread, the others on threads that use the
+  /// process's intra-op thread count and inference mode. Exceptions are rethrown here.
   void run(std::vector<std::function<void()>>& jobs) {
     if (jobs.empty()) return;
-    if (!pool || jobs.size() == 1) {
-      for (auto& job : jobs) {
+    std::vector<std::future<void>> others;
+    for (size_t i = 0; i + 1 < jobs.size(); ++i)
+      others.push_back(std::async(std::launch::async, [&job = jobs[i]] {
+        at::init_num_threads();
         c10::InferenceMode guard;
         job();
-      }
-      return;
+      }));
+    {
+      c10::InferenceMode guard;
+      jobs.back()();
     }
-    pool->run(jobs);
+    for (auto& f : others) f.get();
   }
 };
 
@@ -304,7 +219,6 @@ std::unique_ptr<PolicyModel> PolicyModel::load(const std::string& path, const Lo
   if (options.batch_workers < 1 || options.batch_workers > 64)
     throw error(path, "batch_workers must be in [1, 64] (got " + std::to_string(options.batch_workers) + ")");
   impl->workers = options.batch_workers;
-  if (impl->workers > 1) impl->pool = std::make_unique<WorkerPool>(static_cast<size_t>(impl->workers - 1));
 
   torch::jit::ExtraFilesMap extra{{kMetadataName, ""}};
   try {
